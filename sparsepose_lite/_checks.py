@@ -1,0 +1,70 @@
+"""Input checks shared by the geometry modules: shapes, finiteness, numpy -> torch.
+
+Every public geometry function validates its inputs here so that bad input fails with a
+message naming the argument, the expected shape and the received one -- never with an opaque
+error from deep inside torch.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+
+def as_tensor(x: Any, name: str, dtype: torch.dtype | None = None) -> torch.Tensor:
+    """Return ``x`` as a floating-point tensor (numpy arrays and lists are converted).
+
+    Integer input becomes ``torch.get_default_dtype()``; float64 stays float64.
+    """
+    if isinstance(x, torch.Tensor):
+        t = x
+    elif isinstance(x, (np.ndarray, list, tuple, float, int)):
+        t = torch.as_tensor(np.asarray(x))
+    else:
+        raise TypeError(f"{name}: expected a torch.Tensor or numpy array, got {type(x).__name__}")
+    if dtype is not None:
+        t = t.to(dtype)
+    elif not t.is_floating_point():
+        t = t.to(torch.get_default_dtype())
+    return t
+
+
+def check_shape(x: torch.Tensor, name: str, trailing: tuple[int, ...], min_dims: int = 0) -> None:
+    """Raise ``ValueError`` unless ``x.shape`` ends with ``trailing`` (``-1`` = any size).
+
+    Args:
+        x: the tensor to check.
+        name: the argument's name, used in the message.
+        trailing: expected trailing sizes, e.g. ``(3, 3)``.
+        min_dims: the least number of leading dimensions required before ``trailing``.
+    """
+    shape = tuple(x.shape)
+    n = len(trailing)
+    ok = len(shape) >= n + min_dims and all(
+        e == -1 or s == e for s, e in zip(shape[len(shape) - n :], trailing)
+    )
+    if not ok:
+        dims = ["N"] * min_dims if min_dims else ["..."]
+        exp = "(" + ", ".join(dims + ["*" if e == -1 else str(e) for e in trailing]) + ")"
+        raise ValueError(f"{name}: expected shape {exp}, got {shape}")
+
+
+def check_finite(x: torch.Tensor, name: str) -> None:
+    """Raise ``ValueError`` if ``x`` holds NaN or infinity."""
+    if not torch.isfinite(x).all():
+        bad = int((~torch.isfinite(x)).sum())
+        raise ValueError(f"{name}: contains {bad} non-finite value(s) (NaN or inf)")
+
+
+def check_same_leading(a: torch.Tensor, b: torch.Tensor, na: str, nb: str, trail_a: int, trail_b: int) -> None:
+    """Raise ``ValueError`` unless the leading (batch) dims of ``a`` and ``b`` broadcast."""
+    la, lb = a.shape[: a.dim() - trail_a], b.shape[: b.dim() - trail_b]
+    try:
+        torch.broadcast_shapes(la, lb)
+    except RuntimeError:
+        raise ValueError(
+            f"{na} {tuple(a.shape)} and {nb} {tuple(b.shape)}: leading dimensions "
+            f"{tuple(la)} and {tuple(lb)} do not broadcast"
+        ) from None

@@ -1,0 +1,51 @@
+"""The ``sparsepose-lite`` command line.
+
+Each subcommand lives in the module that does the work; this file only maps names to modules,
+so importing the CLI stays fast (torch is imported only by the subcommand that runs). A module
+named here provides ``configure_parser(parser)`` and ``main(args) -> int``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> (module, one-line help). Add a line here when a subcommand's module exists.
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "info": ("sparsepose_lite.info", "print versions, conventions and what this install can do"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sparsepose-lite",
+        description="SparsePose (CVPR 2023), sparse-view camera pose regression and refinement.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module = importlib.import_module(module_name)
+        module.configure_parser(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return int(args._module.main(args) or 0)
+    except (ValueError, FileNotFoundError) as err:  # bad input: one clear line, no traceback
+        print(f"sparsepose-lite {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"sparsepose-lite {args.command}: interrupted; finished work is kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
