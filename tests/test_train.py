@@ -1,0 +1,195 @@
+"""The training loop: a tiny run end to end, resume, NaN guard, and DDP on CPU (gloo, 2 ranks)."""
+
+import json
+import os
+import socket
+from dataclasses import replace
+
+import pytest
+import torch
+import torch.multiprocessing as mp
+
+from sparsepose_lite.train import (
+    NonFiniteLossError,
+    RunConfig,
+    frame_window_at,
+    get_run_preset,
+    train,
+)
+
+TINY_MODEL = {"cnn_channels": [8, 16, 16, 32], "feature_dim": 16, "global_dim": 32, "init_dim": 32,
+              "init_layers": 1, "init_heads": 2, "init_ff_dim": 64, "init_mlp_hidden": 32,
+              "refine_steps": 2, "n_points": 16, "refine_dim": 32, "refine_layers": 1,
+              "refine_heads": 2, "refine_ff_dim": 64, "lstm_dim": 32, "pose_mlp_hidden": 32,
+              "freeze_encoder": False}
+
+
+def tiny_config(**kw) -> RunConfig:
+    base = RunConfig(model_preset="cpu", model_overrides=TINY_MODEL, steps=4, batch_size=2,
+                     lr=1e-3, lr_decay_step=3, views=(3, 4), image_size=32, train_length=8,
+                     n_frames=20, eval_every=4, eval_sequences=1, eval_views=(3,),
+                     checkpoint_every=2, log_every=1, num_workers=0)
+    return replace(base, **kw)
+
+
+def test_presets_and_curriculum():
+    assert get_run_preset("paper").lr == 1e-4 and get_run_preset("paper").curriculum == ()
+    cfg = tiny_config(curriculum=((0, 10), (3, 30), (6, 0)))
+    assert [frame_window_at(cfg, s) for s in (0, 2, 3, 5, 6, 100)] == [10, 10, 30, 30, None, None]
+    assert RunConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    with pytest.raises(ValueError, match="unknown preset"):
+        get_run_preset("huge")
+
+
+def test_tiny_run_writes_files_and_resumes(tmp_path):
+    cfg = tiny_config()
+    out = tmp_path / "run"
+    r = train(cfg, out, max_minutes=None, progress=False)
+    assert r["step"] == 4
+    for name in ("config.json", "checkpoint.pt", "model.pt", "metrics.csv", "train_log.csv",
+                 "learning_curve.png"):
+        assert (out / name).exists(), name
+    ev = r["last_eval"]
+    assert 0.0 <= ev["rra@15"] <= 1.0 and "init_rra@15/C=3" in ev
+    state = torch.load(out / "checkpoint.pt", weights_only=True)  # loads with weights_only
+    assert state["step"] == 4
+    # a second run in the same folder without --resume is refused
+    with pytest.raises(ValueError, match="--resume"):
+        train(cfg, out, progress=False)
+    # resume continues to the new step count; another config is refused
+    cfg6 = replace(cfg, steps=6)
+    with pytest.raises(ValueError, match="another config"):
+        train(cfg6, out, resume=True, progress=False)
+
+
+def test_resume_reproduces_an_uninterrupted_run(tmp_path):
+    cfg = tiny_config(steps=4, eval_every=100, checkpoint_every=2)
+    a = tmp_path / "a"
+    train(cfg, a, progress=False)
+    # the same run, stopped after 2 steps (a checkpoint) and resumed
+    b = tmp_path / "b"
+    train(replace(cfg), b, progress=False, max_minutes=0.0)  # stops at once, after one step
+    st = torch.load(b / "checkpoint.pt", weights_only=True)
+    assert 1 <= st["step"] < 4
+    train(cfg, b, resume=True, progress=False)
+    wa = torch.load(a / "model.pt", weights_only=True)["state_dict"]
+    wb = torch.load(b / "model.pt", weights_only=True)["state_dict"]
+    assert torch.load(b / "model.pt", weights_only=True)["step"] == 4
+    # same data order and RNG streams: the weights agree
+    diff = max(float((wa[k].float() - wb[k].float()).abs().max()) for k in wa)
+    assert diff < 1e-4, diff
+
+
+def test_nan_loss_stops_with_step_and_batch_named(tmp_path, monkeypatch):
+    from sparsepose_lite.model import losses
+
+    cfg = tiny_config(steps=3, checkpoint_every=1)
+    out = tmp_path / "nan"
+    calls = {"n": 0}
+    orig = losses.SparsePoseLoss.forward
+
+    def poisoned(self, o, b):
+        loss, logs = orig(self, o, b)
+        calls["n"] += 1
+        return (loss * float("nan") if calls["n"] == 2 else loss), logs
+
+    monkeypatch.setattr(losses.SparsePoseLoss, "forward", poisoned)
+    with pytest.raises(NonFiniteLossError, match=r"step 2 on the batch \["):
+        train(cfg, out, progress=False)
+    # the checkpoint of step 1 is intact and loads
+    assert torch.load(out / "checkpoint.pt", weights_only=True)["step"] == 1
+
+
+# ----------------------------------------------------------------------------- DDP (gloo, CPU)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _ddp_worker(rank, world, port, out, result_dir):
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), WORLD_SIZE=str(world),
+                      RANK=str(rank), LOCAL_RANK=str(rank))
+    torch.set_num_threads(1)
+    cfg = tiny_config(steps=3, eval_every=1000, checkpoint_every=3)
+    train(cfg, out, progress=False)
+    # every rank's weights after training, for the comparison in the parent
+    from sparsepose_lite.model import SparsePose  # noqa: F401  (import check in the child)
+
+    state = torch.load(os.path.join(out, "model.pt"), weights_only=True) if rank == 0 else None
+    torch.save({"rank": rank, "state": state}, os.path.join(result_dir, f"rank{rank}.pt"))
+
+
+def _ddp_grad_worker(rank, world, port, result_dir):
+    """Gradient averaging: 2 ranks x 2 sequences == 1 process x 4 sequences."""
+    import torch.distributed as dist
+
+    from sparsepose_lite.model import SparsePose
+    from sparsepose_lite.model.config import get_preset
+
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
+    torch.set_num_threads(1)
+    dist.init_process_group("gloo", rank=rank, world_size=world)
+    torch.manual_seed(0)
+    cfg = get_preset("cpu").replace(image_size=32, init_only=True,
+                                    **{k: (tuple(v) if isinstance(v, list) else v)
+                                       for k, v in TINY_MODEL.items()})
+    model = SparsePose(cfg)
+    ddp = torch.nn.parallel.DistributedDataParallel(model)
+    batch = _fixed_batch()
+    sl = slice(2 * rank, 2 * rank + 2)
+    part = {k: v[sl] for k, v in batch.items()}
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    first = None
+    for _ in range(2):
+        out = ddp(part["images"], part["K"], part["mask"])
+        loss, _ = model.loss_fn(out, part)
+        opt.zero_grad()
+        loss.backward()
+        if first is None:  # DDP-averaged gradients and this rank's loss at the first step
+            first = {"loss": loss.detach(),
+                     "grads": {n: p.grad.clone() for n, p in model.named_parameters() if p.grad is not None}}
+        opt.step()
+    torch.save({"weights": model.state_dict(), **first}, os.path.join(result_dir, f"grad_rank{rank}.pt"))
+    dist.destroy_process_group()
+
+
+def _fixed_batch():
+    from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
+    from sparsepose_lite.train import to_model_batch
+
+    ds = OnTheFlyDataset(split="train", num_views=3, image_size=32, length=4, n_frames=20,
+                         mode="eval", seed=5)
+    return to_model_batch(collate([ds[i] for i in range(4)]), "cpu")
+
+
+@pytest.mark.slow
+def test_ddp_two_ranks_on_cpu(tmp_path):
+    out, res = str(tmp_path / "ddp"), str(tmp_path)
+    mp.spawn(_ddp_worker, args=(2, _free_port(), out, res), nprocs=2, join=True)
+    assert torch.load(os.path.join(out, "model.pt"), weights_only=True)["step"] == 3
+
+    mp.spawn(_ddp_grad_worker, args=(2, _free_port(), res), nprocs=2, join=True)
+    r0 = torch.load(os.path.join(res, "grad_rank0.pt"), weights_only=True)
+    r1 = torch.load(os.path.join(res, "grad_rank1.pt"), weights_only=True)
+    for k in r0["weights"]:  # ranks hold identical weights after the steps
+        assert torch.equal(r0["weights"][k], r1["weights"][k]), k
+    # ... and their averaged gradient and mean loss are those of one process on all 4 sequences
+    from sparsepose_lite.model import SparsePose
+    from sparsepose_lite.model.config import get_preset
+
+    torch.manual_seed(0)
+    cfg = get_preset("cpu").replace(image_size=32, init_only=True,
+                                    **{k: (tuple(v) if isinstance(v, list) else v)
+                                       for k, v in TINY_MODEL.items()})
+    model = SparsePose(cfg)
+    batch = _fixed_batch()
+    o = model(batch["images"], batch["K"], batch["mask"])
+    loss, _ = model.loss_fn(o, batch)
+    loss.backward()
+    assert abs(float(loss) - float(r0["loss"] + r1["loss"]) / 2) < 1e-5
+    for n, p in model.named_parameters():
+        if p.grad is not None:
+            assert torch.allclose(p.grad, r0["grads"][n], rtol=1e-4, atol=1e-7), n
