@@ -4,7 +4,8 @@ The paper freezes a DINO ViT-B/8 that was pretrained on millions of images. A fr
 trained only on pose labels learns the camera prior and nothing else (``DESIGN.md``, "What is
 already known"). The synthetic world, though, gives dense free labels for every image, and
 this module pretrains the encoder on them once, after which :mod:`sparsepose_lite.train` can
-freeze it (``RunConfig.encoder_checkpoint``), as the paper freezes DINO. This is a
+freeze it (``sparsepose-lite train --encoder FILE``, the model config's ``encoder_weights``),
+as the paper freezes DINO. This is a
 **departure** from the paper, measured with and without in the model card.
 
 The pretext task here is *per-image scene geometry in the camera frame*:
@@ -52,32 +53,126 @@ class PretrainConfig:
     seed: int = 0
     eval_every: int = 250
     eval_sequences: int = 24
+    geometry_weight: float = 1.0
+    """Weight of the per-image up/light directions task (0 = off)."""
+    dense_weight: float = 0.0
+    """Weight of the dense cross-view correspondence task (0 = off)."""
+    dense_samples: int = 96
+    """Pixels sampled per view pair for the correspondence loss."""
+    temperature: float = 0.1
 
 
-def _batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int):
-    """Render ``n_seq * views`` crops with their camera-frame up and light directions."""
+def _batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int) -> dict:
+    """Render ``n_seq * views`` object-centred crops with their labels.
+
+    Returns a dict: ``images (N, 3, S, S)``, ``up``, ``light`` ``(N, 3)`` (camera frame),
+    ``depth (N, S, S)`` (crop, nearest), ``K (N, 3, 3)`` (crop), ``R (N, 3, 3)``, ``t (N, 3)``.
+    The views of one sequence are consecutive and in a random order (pairs ``(i, i+1)`` of
+    one sequence then have random baselines).
+    """
     import numpy as np
     import torch
 
-    from .data.dataset import assemble_views
+    from .data.dataset import _crop_nearest, assemble_views
     from .world import make_sequence
 
     rng = np.random.default_rng(step_seed)
-    imgs, ups, lights = [], [], []
+    parts: dict[str, list] = {k: [] for k in ("images", "up", "light", "depth", "K", "R", "t")}
     for _ in range(n_seq):
         cat = categories[int(rng.integers(len(categories)))]
         seq = make_sequence(cat, int(rng.integers(2**31 - 1)), n_frames=100, image_size=cfg.image_size)
-        idx = np.sort(rng.choice(100, size=cfg.views_per_sequence, replace=False))
+        idx = rng.choice(100, size=cfg.views_per_sequence, replace=False)
         with torch.no_grad():
             r = seq.render(idx.tolist())
         ix = torch.as_tensor(idx)
         v = assemble_views(r["rgb"].float(), r["mask"].float(), seq.orbit.K[ix], seq.orbit.R[ix],
                            seq.orbit.t[ix], cfg.image_size, 0.1, 0.4)
         R = seq.orbit.R[ix].float()
-        imgs.append(v["images"])
-        ups.append(R[:, :, 2])  # R @ e_z
-        lights.append(R @ seq.scene.light.float())
-    return torch.cat(imgs), torch.cat(ups), torch.cat(lights)
+        parts["images"].append(v["images"])
+        parts["up"].append(R[:, :, 2])  # R @ e_z
+        parts["light"].append(R @ seq.scene.light.float())
+        parts["depth"].append(torch.stack([_crop_nearest(d[0], b.long(), cfg.image_size)
+                                           for d, b in zip(r["depth"], v["boxes"])]))
+        parts["K"].append(v["K"])
+        parts["R"].append(v["R"])
+        parts["t"].append(v["t"])
+    return {k: torch.cat(v) for k, v in parts.items()}
+
+
+def correspondences(batch, views: int, n_samples: int, generator=None):
+    """Exact pixel correspondences between views ``(i, i+1)`` of each sequence of a batch.
+
+    ``n_samples`` pixels with depth are drawn in view i, lifted to 3D with the exact depth,
+    and projected into view i+1; they are visible there when inside the image, in front of
+    the camera and within 3% of the depth that view i+1 sees at that pixel.
+
+    Args:
+        batch: from :func:`_batch` (``depth``, ``K``, ``R``, ``t``; views of a sequence
+            consecutive, ``views`` per sequence).
+
+    Returns:
+        ``a (P,)``, ``b (P,)`` view indices of the pairs, ``uv_a (P, n, 2)``, ``uv_b (P, n, 2)``
+        pixel coordinates (OpenCV), ``visible (P, n)`` bool.
+    """
+    import torch
+
+    from .cameras import project, unproject
+
+    N, S = batch["depth"].shape[0], batch["depth"].shape[-1]
+    a = torch.tensor([i for i in range(N) if i % views != views - 1])
+    b = a + 1
+    depth = batch["depth"]
+    valid = (depth > 0).flatten(1).float()
+    pix = torch.multinomial(valid[a] + 1e-9, n_samples, replacement=True, generator=generator)
+    uv_a = torch.stack([pix % S, pix // S], -1).float()
+    z_a = depth[a].flatten(1).gather(1, pix)
+    X = unproject(uv_a, z_a, batch["K"][a], batch["R"][a], batch["t"][a])
+    uv_b, z_b = project(X, batch["K"][b], batch["R"][b], batch["t"][b])
+    xb, yb = uv_b[..., 0].round().long(), uv_b[..., 1].round().long()
+    inside = (xb >= 0) & (xb < S) & (yb >= 0) & (yb < S) & (z_b > 0)
+    d_b = depth[b].flatten(1).gather(1, yb.clamp(0, S - 1) * S + xb.clamp(0, S - 1))
+    visible = inside & (z_a > 0) & ((d_b - z_b).abs() < 0.03 * z_b)
+    return a, b, uv_a, uv_b, visible
+
+
+def sample_at(fmap, uv, size: int):
+    """Bilinear samples ``(P, D, n)`` of maps ``(P, D, h, w)`` covering a ``size``-pixel image."""
+    import torch.nn.functional as F
+
+    grid = (uv + 0.5) / size * 2 - 1
+    return F.grid_sample(fmap, grid[:, None], align_corners=False)[:, :, 0]
+
+
+def dense_correspondence_loss(fmap, batch, views: int, n_samples: int, temperature: float,
+                              generator=None):
+    """InfoNCE on the exact correspondences of :func:`correspondences`.
+
+    Each sampled feature of view i must pick its own match (cosine similarity / temperature)
+    among the matches of all samples of the pair in view i+1; invisible samples are ignored.
+
+    Args:
+        fmap: ``(N, D, h, w)`` feature maps (covering the whole crop).
+        batch: from :func:`_batch`.
+
+    Returns:
+        ``(loss, top1)``: the mean cross-entropy and the fraction of visible samples whose most
+        similar candidate is the right one (chance: 1 / n_samples).
+    """
+    import torch
+    import torch.nn.functional as F
+
+    S = batch["depth"].shape[-1]
+    a, b, uv_a, uv_b, vis = correspondences(batch, views, n_samples, generator)
+    fa = F.normalize(sample_at(fmap[a], uv_a, S), dim=1)  # (P, D, n)
+    fb = F.normalize(sample_at(fmap[b], uv_b, S), dim=1)
+    logits = torch.einsum("pdi,pdj->pij", fa, fb) / temperature
+    logits = logits.masked_fill(~vis[:, None, :], -1e4)
+    target = torch.arange(n_samples).expand(len(a), n_samples)
+    ce = F.cross_entropy(logits.flatten(0, 1), target.flatten(), reduction="none")
+    w = vis.flatten().float()
+    loss = (ce * w).sum() / w.sum().clamp_min(1)
+    top1 = ((logits.argmax(-1) == target) & vis).sum() / vis.sum().clamp_min(1)
+    return loss, float(top1)
 
 
 def _angles_deg(pred, target):
@@ -107,8 +202,8 @@ def pretrain_encoder(cfg: PretrainConfig, out: str | Path, max_minutes: float | 
                      progress: bool = True, log=print) -> dict[str, Any]:
     """Pretrain and save the encoder; returns held-out median angle errors (degrees).
 
-    The feature-map projection (``to_features``) gets no gradient from this task: it stays as
-    initialised, and the pose training that follows trains it unless frozen with the rest.
+    The geometry task trains the global vector; the correspondence task (``dense_weight``)
+    trains the feature map the refiner samples (``to_features`` and the stages below it).
     """
     import torch
     from tqdm import tqdm
@@ -129,27 +224,38 @@ def pretrain_encoder(cfg: PretrainConfig, out: str | Path, max_minutes: float | 
     def evaluate(step):
         encoder.eval()
         with torch.no_grad():
-            _, g = encoder(val[0])
+            fmap, g = encoder(val["images"])
             p = head(g)
+            _, top1 = dense_correspondence_loss(fmap, val, cfg.views_per_sequence, 64,
+                                                cfg.temperature, torch.Generator().manual_seed(0))
         encoder.train()
-        e_up = _angles_deg(p[:, :3], val[1]).median().item()
-        e_light = _angles_deg(p[:, 3:], val[2]).median().item()
+        e_up = _angles_deg(p[:, :3], val["up"]).median().item()
+        e_light = _angles_deg(p[:, 3:], val["light"]).median().item()
         row = {"step": step, "minutes": round((time.perf_counter() - t_start) / 60, 2),
-               "up_median_deg": round(e_up, 2), "light_median_deg": round(e_light, 2)}
+               "up_median_deg": round(e_up, 2), "light_median_deg": round(e_light, 2),
+               "match_top1": round(top1, 4)}
         history.append(row)
-        log(f"step {step}: held-out median error up {e_up:.1f} deg, light {e_light:.1f} deg")
+        log(f"step {step}: held-out median error up {e_up:.1f} deg, light {e_light:.1f} deg, "
+            f"correspondence top-1 {100 * top1:.1f}% (of 64)")
         return row
 
+    gen = torch.Generator().manual_seed(cfg.seed)
     evaluate(0)
     bar = tqdm(range(cfg.steps), desc="pretrain encoder", disable=not progress, dynamic_ncols=True)
     step = 0
     for step in bar:
-        images, up, light = _batch(cfg.seed * 1_000_003 + step, list(TRAIN_CATEGORIES), cfg,
-                                   cfg.sequences_per_batch)
-        _, g = encoder(images)
-        p = head(g)
-        loss = (1 - torch.nn.functional.cosine_similarity(p[:, :3], up, dim=-1)).mean() + \
-               (1 - torch.nn.functional.cosine_similarity(p[:, 3:], light, dim=-1)).mean()
+        b = _batch(cfg.seed * 1_000_003 + step, list(TRAIN_CATEGORIES), cfg, cfg.sequences_per_batch)
+        fmap, g = encoder(b["images"])
+        loss = fmap.new_zeros(())
+        if cfg.geometry_weight > 0:
+            p = head(g)
+            cos = torch.nn.functional.cosine_similarity
+            loss = loss + cfg.geometry_weight * ((1 - cos(p[:, :3], b["up"], dim=-1)).mean()
+                                                 + (1 - cos(p[:, 3:], b["light"], dim=-1)).mean())
+        if cfg.dense_weight > 0:
+            dl, _ = dense_correspondence_loss(fmap, b, cfg.views_per_sequence, cfg.dense_samples,
+                                              cfg.temperature, gen)
+            loss = loss + cfg.dense_weight * dl
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -172,37 +278,6 @@ def pretrain_encoder(cfg: PretrainConfig, out: str | Path, max_minutes: float | 
     return {"history": history, **final}
 
 
-def load_pretrained_encoder(path: str | Path, model) -> None:
-    """Load an encoder file written by :func:`pretrain_encoder` into ``model.encoder``.
-
-    Raises:
-        FileNotFoundError: no such file.
-        ValueError: another version, or an encoder of another shape than ``model``'s.
-    """
-    import torch
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"encoder checkpoint {path} not found")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # a corrupt or foreign file
-        raise ValueError(f"{path}: not a readable encoder checkpoint ({err.__class__.__name__})") from None
-    if not isinstance(state, dict) or state.get("version") != ENCODER_VERSION:
-        raise ValueError(f"{path}: not a {ENCODER_VERSION} file (got version "
-                         f"{state.get('version') if isinstance(state, dict) else None!r})")
-    own = model.encoder.state_dict()
-    theirs = state["encoder"]
-    bad = [k for k in own if k not in theirs or theirs[k].shape != own[k].shape]
-    missing_ok = [k for k in bad if k.startswith("to_features")]
-    bad = [k for k in bad if k not in missing_ok]
-    if bad:
-        raise ValueError(f"{path}: encoder shape differs from the model's at {bad[:4]} "
-                         "(pretrained with another model preset?)")
-    own.update({k: v for k, v in theirs.items() if k in own and k not in missing_ok})
-    model.encoder.load_state_dict(own)
-
-
 # ----------------------------------------------------------------------------- CLI
 
 
@@ -213,13 +288,19 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--minutes", type=float, help="stop after this much time")
     p.add_argument("--image-size", type=int, default=PretrainConfig.image_size)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--geometry-weight", type=float, default=PretrainConfig.geometry_weight,
+                   help="weight of the up/light direction task (0 = off)")
+    p.add_argument("--dense-weight", type=float, default=PretrainConfig.dense_weight,
+                   help="weight of the dense correspondence task (0 = off)")
     p.add_argument("--no-progress", action="store_true")
 
 
 def main(args: argparse.Namespace) -> int:
     cfg = PretrainConfig(model_preset=args.preset, steps=args.steps, image_size=args.image_size,
-                         seed=args.seed)
+                         seed=args.seed, geometry_weight=args.geometry_weight,
+                         dense_weight=args.dense_weight)
     r = pretrain_encoder(cfg, args.out, max_minutes=args.minutes, progress=not args.no_progress)
     print(f"wrote {args.out}: held-out median error up {r['up_median_deg']:.1f} deg, "
-          f"light {r['light_median_deg']:.1f} deg after {r['minutes']:.1f} min")
+          f"light {r['light_median_deg']:.1f} deg, correspondence top-1 "
+          f"{100 * r['match_top1']:.1f}% after {r['minutes']:.1f} min")
     return 0

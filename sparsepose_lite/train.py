@@ -59,6 +59,8 @@ class RunConfig:
         checkpoint_every: steps between checkpoints.
         seed: everything random derives from it.
         num_workers: DataLoader workers rendering data in the background.
+    A pretrained encoder (``sparsepose-lite pretrain-encoder``) is a model override:
+    ``model_overrides={"encoder_weights": PATH, "freeze_encoder": True}`` (``--encoder PATH``).
     """
 
     model_preset: str = "cpu"
@@ -507,6 +509,8 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch-size", type=int, help="sequences per step (per process)")
     p.add_argument("--lr", type=float)
     p.add_argument("--seed", type=int)
+    p.add_argument("--encoder", metavar="PATH",
+                   help="start from this pretrained encoder file (sparsepose-lite pretrain-encoder), frozen")
     p.add_argument("--max-minutes", type=float,
                    help="stop after this many minutes with a checkpoint (continue with --resume)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
@@ -530,13 +534,18 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     for name, key in (("steps", "steps"), ("batch_size", "batch_size"), ("lr", "lr"), ("seed", "seed")):
         if getattr(args, name) is not None:
             over[key] = getattr(args, name)
+    mo: dict[str, Any] = {}
+    if getattr(args, "encoder", None):
+        if not Path(args.encoder).is_file():
+            raise FileNotFoundError(f"--encoder {args.encoder}: no such file")
+        mo.update(encoder_weights=str(args.encoder), freeze_encoder=True)
     if args.set:
-        mo = {}
         for item in args.set:
             if "=" not in item:
                 raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
             k, v = item.split("=", 1)
             mo[k.strip()] = _parse_value(v)
+    if mo:
         over["model_overrides"] = mo
     cfg = get_run_preset(args.preset, **over)
     if cfg.lr_decay_step > cfg.steps:

@@ -1,0 +1,299 @@
+"""Configuration of the SparsePose model, and the presets ``cpu``, ``quick`` and ``paper``.
+
+One flat dataclass, :class:`SparsePoseConfig`, holds every architectural choice and every
+ablation switch, so that a checkpoint can store it as a plain dict (``asdict``) and rebuild the
+exact model. :class:`TrainConfig` holds the optimiser schedule of the paper's hyperparameter
+table (supplementary, Table "Hyperparameters and implementation details"); the trainer reads it.
+
+The paper's six ablations (Sec. 4, "Ablation study") map to these switches:
+
+==============================  ==============================================================
+ablation                        switch
+==============================  ==============================================================
+(1) only initial pose           ``init_only=True``
+(2) no resampling of points     ``resample_points=False``
+(3) MLP instead of the LSTM     ``refine_recurrence="mlp"``
+(4) no positional encoding      ``refine_positional_encoding="raw"`` (or ``"none"``)
+(5) RGB instead of features     ``refine_features="rgb"``
+(6) no robust kernel            ``robust_loss=False``
+==============================  ==============================================================
+
+Example:
+    >>> cfg = get_preset("cpu")
+    >>> cfg.refine_steps, cfg.n_points
+    (10, 128)
+    >>> SparsePoseConfig.from_dict(cfg.to_dict()) == cfg
+    True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+CHECKPOINT_VERSION = "sparsepose-lite-model/1"
+"""Written into every model checkpoint; :func:`~sparsepose_lite.model.inference.load_model`
+refuses a checkpoint with another version."""
+
+_CHOICES = {
+    "encoder": ("cnn", "dino", "rgb"),
+    "refine_features": ("encoder", "rgb"),
+    "refine_recurrence": ("lstm", "mlp"),
+    "refine_positional_encoding": ("fourier", "raw", "none"),
+    "rotation_update": ("6d", "axis_angle"),
+    "init_translation": ("look_at", "direct"),
+    "rotation_loss": ("frobenius", "quaternion"),
+    "translation_residual": ("squared", "l2"),
+}
+
+
+@dataclass(frozen=True)
+class SparsePoseConfig:
+    """Every architectural choice of :class:`~sparsepose_lite.model.SparsePose`.
+
+    The defaults are the ``cpu`` preset: 64x64 input, a small CNN, P = 128 points, T = 10 steps;
+    a training step for B * C = 40 images takes well under a second on 2 CPU cores.
+    """
+
+    # --- input -------------------------------------------------------------------------------
+    image_size: int = 64
+    """Square side the images are resized to (pixels); ``predict_poses`` adjusts K."""
+    max_views: int = 16
+    """Size of the learnable per-index embedding of ``T_init``: the largest C accepted."""
+
+    # --- E_init: the image encoder ------------------------------------------------------------
+    encoder: str = "cnn"
+    """``"cnn"`` (small CNN, the CPU default), ``"dino"`` (timm ViT from a weights file) or
+    ``"rgb"`` (raw pixels; the global vector is a pooled thumbnail)."""
+    cnn_channels: tuple[int, ...] = (32, 64, 128, 256)
+    """Channels of the CNN's stride-2 stages; the feature map is taken after stage 2 (1/4)."""
+    feature_dim: int = 64
+    """D: channels of the local feature map the refiner samples (CNN only)."""
+    global_dim: int = 256
+    """Width of the per-image global vector that ``T_init`` reads (CNN only)."""
+    dino_arch: str = "vit_base_patch8_224"
+    """timm architecture name of the DINO ViT (the paper: ViT-B/8)."""
+    encoder_weights: str | None = None
+    """Weights file of E_init: the user's DINO ViT weights (required for ``encoder="dino"``;
+    never downloaded), or a ``CNNEncoder`` state dict pretrained by this package (optional for
+    ``encoder="cnn"``; combine with ``freeze_encoder=True``, as the paper freezes DINO)."""
+    freeze_encoder: bool = False
+    """Freeze E_init (the paper freezes DINO; the CNN may be pretrained and then frozen)."""
+
+    # --- T_init and N_init --------------------------------------------------------------------
+    init_dim: int = 256
+    init_layers: int = 3
+    init_heads: int = 8
+    init_ff_dim: int = 512
+    init_mlp_hidden: int = 256
+    init_mlp_layers: int = 3
+    """Hidden layers of N_init (the table says 3; the main text says 2)."""
+    init_translation: str = "look_at"
+    """Departure (a switch): ``"look_at"`` reads N_init's translation output as an offset from
+    ``t = e_z - R e_z``, the camera with rotation R that looks at the canonical centre (0, 0, 1)
+    from distance 1 (where the canonical frame puts the principal-ray intersection), so even an
+    untrained model's poses aim at one point and the refiner's sample points are visible;
+    ``"direct"`` is the paper's plain ``t = N_init(g)`` (at initialisation all cameras then
+    sit near camera 0 and the sample ball lies mostly behind the cameras)."""
+
+    # --- refiner --------------------------------------------------------------------------------
+    init_only: bool = False
+    """Ablation (1): no refinement; the initial estimate is the output."""
+    refine_steps: int = 10
+    """T: number of LSTM refinement steps (the paper: 10)."""
+    n_points: int = 128
+    """P: 3D points sampled in the ball per step (the paper: 1,000)."""
+    point_dim: int = 32
+    """Output width of E_refine per point (the paper: 32)."""
+    resample_points: bool = True
+    """Ablation (2) when False: the points drawn at step 1 are reused at every step."""
+    refine_features: str = "encoder"
+    """Ablation (5) with ``"rgb"``: the refiner samples image colours, not encoder features."""
+    refine_positional_encoding: str = "fourier"
+    """Ablation (4): ``"raw"`` feeds point, rotation and translation without Fourier features
+    (NeRF's "no positional encoding"); ``"none"`` drops them from the per-point vector."""
+    n_freqs_point: int = 6
+    n_freqs_pose: int = 4
+    refine_dim: int = 256
+    """Width of the ``T_refine`` tokens. The flattened P * 32 vector is projected to this width
+    by one linear layer (the paper's literal width, 32,000, would need ~4e9 attention weights)."""
+    refine_layers: int = 2
+    refine_heads: int = 2
+    refine_ff_dim: int = 512
+    refine_recurrence: str = "lstm"
+    """Ablation (3) with ``"mlp"``: a 2-layer MLP with no state replaces the LSTM cell."""
+    lstm_dim: int = 256
+    pose_mlp_hidden: int = 256
+    pose_mlp_layers: int = 3
+    rotation_update: str = "6d"
+    """Parametrisation of the rotation update: ``"6d"`` (Zhou et al.) or ``"axis_angle"``."""
+    update_init_scale: float = 1e-3
+    """Scale of N_pose's last layer at initialisation: updates start near the identity."""
+    detach_between_steps: bool = False
+    """Departure (off by default): stop gradients between refinement steps, as RAFT does."""
+
+    # --- losses ---------------------------------------------------------------------------------
+    robust_loss: bool = True
+    """Ablation (6) when False: the residuals are averaged without Barron's adaptive kernel."""
+    rotation_loss: str = "quaternion"
+    """``"quaternion"``: distance of normalised quaternions (the paper's choice "to stabilise
+    training"); ``"frobenius"``: ``||R R_gt^T - I||_F``."""
+    translation_residual: str = "squared"
+    """``"squared"``: ``||t - t_gt||^2`` as the paper writes; ``"l2"``: ``||t - t_gt||``."""
+    rotation_weight: float = 1.0
+    translation_weight: float = 1.0
+    loss_on_all_steps: bool = False
+    """Departure (off by default): supervise every refinement step, not only the last one."""
+    robust_alpha_range: tuple[float, float] = (0.001, 1.999)
+    """Range of the learnable shape alpha (Barron's adaptive loss uses alpha in [0, 2])."""
+    robust_scale_init: float = 1.0
+    robust_scale_min: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name, choices in _CHOICES.items():
+            if getattr(self, name) not in choices:
+                raise ValueError(f"{name} must be one of {choices}, got {getattr(self, name)!r}")
+        positive = (
+            "image_size",
+            "max_views",
+            "feature_dim",
+            "global_dim",
+            "init_dim",
+            "init_heads",
+            "refine_steps",
+            "n_points",
+            "point_dim",
+            "refine_dim",
+            "refine_heads",
+            "lstm_dim",
+            "pose_mlp_hidden",
+            "init_mlp_hidden",
+        )
+        for name in positive:
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.init_dim % self.init_heads or self.refine_dim % self.refine_heads:
+            raise ValueError("init_dim / refine_dim must be divisible by init_heads / refine_heads")
+        lo, hi = self.robust_alpha_range
+        if not 0.0 <= lo < hi <= 4.0:
+            raise ValueError(f"robust_alpha_range must satisfy 0 <= lo < hi <= 4, got {(lo, hi)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python dict (loadable with ``torch.load(..., weights_only=True)``)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SparsePoseConfig:
+        """Inverse of :meth:`to_dict`; unknown keys raise ``ValueError`` naming them."""
+        known = {f.name: f for f in fields(cls)}
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise ValueError(
+                f"unknown SparsePoseConfig fields {unknown} (config from another "
+                "version of sparsepose-lite?)"
+            )
+        values = {}
+        for key, value in data.items():
+            default = known[key].default
+            if isinstance(default, tuple) and isinstance(value, list):
+                value = tuple(value)
+            values[key] = value
+        return cls(**values)
+
+    def replace(self, **changes: Any) -> SparsePoseConfig:
+        """A copy with ``changes`` applied (validated again)."""
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation hyperparameters (the paper's table; the trainer consumes these)."""
+
+    steps: int = 500_000
+    lr: float = 1e-4
+    lr_decay_step: int = 250_000
+    lr_decay_factor: float = 10.0
+    min_views: int = 3
+    max_views: int = 9
+    sequences_per_step: int = 1
+    optimizer: str = "adam"
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Preset:
+    model: SparsePoseConfig = field(default_factory=SparsePoseConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+
+PRESETS: dict[str, Preset] = {
+    # Small and fast: 64x64 images, CNN from scratch, P = 128; the package's CPU default.
+    "cpu": Preset(
+        model=SparsePoseConfig(),
+        train=TrainConfig(steps=20_000, lr=3e-4, lr_decay_step=15_000, sequences_per_step=8),
+    ),
+    # What the ``quick`` training recipe uses: the cpu model with fewer points, steps and layers,
+    # so that 10 CPU minutes are thousands of updates. With a pretrained CNN, set
+    # encoder_weights=... and freeze_encoder=True (a frozen *random* encoder would be useless).
+    "quick": Preset(
+        model=SparsePoseConfig(n_points=64, refine_steps=4, init_layers=2, refine_layers=1),
+        train=TrainConfig(steps=3_000, lr=3e-4, lr_decay_step=2_500, sequences_per_step=8),
+    ),
+    # The paper's hyperparameter table. Inferred where the paper is silent: 224x224 input
+    # (DINO's resolution), the refiner's token width (refine_dim), and the LSTM width.
+    "paper": Preset(
+        model=SparsePoseConfig(
+            image_size=224,
+            encoder="dino",
+            freeze_encoder=True,
+            init_dim=768,
+            init_layers=4,
+            init_heads=8,
+            init_ff_dim=2048,
+            init_mlp_hidden=512,
+            init_mlp_layers=3,
+            refine_steps=10,
+            n_points=1000,
+            point_dim=32,
+            refine_dim=512,
+            refine_layers=4,
+            refine_heads=2,
+            refine_ff_dim=2048,
+            lstm_dim=512,
+            pose_mlp_hidden=512,
+            pose_mlp_layers=3,
+        ),
+        train=TrainConfig(
+            steps=500_000,
+            lr=1e-4,
+            lr_decay_step=250_000,
+            lr_decay_factor=10.0,
+            min_views=3,
+            max_views=9,
+            sequences_per_step=1,
+        ),
+    ),
+}
+
+
+def get_preset(name: str, train: bool = False) -> SparsePoseConfig | Preset:
+    """The model config of preset ``name`` (or the whole :class:`Preset` with ``train=True``).
+
+    Raises:
+        ValueError: for an unknown preset name.
+    """
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
+    return PRESETS[name] if train else PRESETS[name].model
+
+
+def config_differences(a: SparsePoseConfig, b: SparsePoseConfig) -> dict[str, tuple[Any, Any]]:
+    """Fields whose values differ: ``{name: (a_value, b_value)}``."""
+    return {
+        f.name: (getattr(a, f.name), getattr(b, f.name))
+        for f in dataclasses.fields(a)
+        if getattr(a, f.name) != getattr(b, f.name)
+    }

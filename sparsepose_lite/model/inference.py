@@ -1,0 +1,223 @@
+"""Inference: save and load model checkpoints, predict poses for C images with known K.
+
+A model checkpoint is a dict ``{"version", "config", "state_dict", "package_version"}``
+(plain Python and tensors, so it loads with ``torch.load(..., weights_only=True)``); a trainer
+may add keys of its own (optimizer, step, ...), which :func:`load_model` ignores.
+
+Example:
+    >>> import tempfile, os
+    >>> from sparsepose_lite.model import SparsePose, SparsePoseConfig
+    >>> model = SparsePose(SparsePoseConfig(refine_steps=1, n_points=16))
+    >>> path = os.path.join(tempfile.mkdtemp(), "model.pt")
+    >>> save_model(model, path)
+    >>> model = load_model(path)
+    >>> K = torch.tensor([[50.0, 0, 40], [0, 50.0, 30], [0, 0, 1]]).expand(3, 3, 3)
+    >>> out = predict_poses(model, torch.rand(3, 3, 60, 80), K)
+    >>> tuple(out["R"].shape), tuple(out["t"].shape)
+    ((3, 3, 3), (3, 3))
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from .. import __version__
+from ..cameras import crop_resize_intrinsics
+from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
+from .sparsepose import SparsePose
+
+
+def model_checkpoint(model: SparsePose, **extra: Any) -> dict[str, Any]:
+    """The checkpoint dict of ``model`` (plus any ``extra`` entries)."""
+    return {
+        "version": CHECKPOINT_VERSION,
+        "package_version": __version__,
+        "config": model.cfg.to_dict(),
+        "state_dict": model.state_dict(),
+        **extra,
+    }
+
+
+def save_model(model: SparsePose, path: str | os.PathLike, **extra: Any) -> None:
+    """Write :func:`model_checkpoint` to ``path`` atomically (temp file + ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    os.close(fd)
+    try:
+        torch.save(model_checkpoint(model, **extra), tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def load_model(
+    path: str | os.PathLike,
+    map_location: str | torch.device = "cpu",
+    expected_config: SparsePoseConfig | None = None,
+) -> SparsePose:
+    """Rebuild a :class:`SparsePose` from a checkpoint, in eval mode.
+
+    Args:
+        path: the checkpoint file.
+        map_location: device to load to.
+        expected_config: if given, the checkpoint's config must equal it.
+
+    Raises:
+        FileNotFoundError: no such file.
+        ValueError: not a model checkpoint, another checkpoint version, an unknown or
+            different config, or weights that do not fit the config (names the keys).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint not found: {path}")
+    try:
+        ckpt = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as err:  # pickle errors, truncated files, non-weights content
+        raise ValueError(
+            f"{path}: not a readable checkpoint ({type(err).__name__}: {err})"
+        ) from err
+    if not isinstance(ckpt, dict) or not {"version", "config", "state_dict"} <= set(ckpt):
+        raise ValueError(
+            f"{path}: not a sparsepose-lite model checkpoint (needs the keys "
+            "version, config, state_dict)"
+        )
+    if ckpt["version"] != CHECKPOINT_VERSION:
+        raise ValueError(
+            f"{path}: checkpoint version {ckpt['version']!r}, this code reads "
+            f"{CHECKPOINT_VERSION!r}"
+        )
+    try:
+        cfg = SparsePoseConfig.from_dict(dict(ckpt["config"]))
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{path}: bad config: {err}") from err
+    if expected_config is not None and cfg != expected_config:
+        diff = config_differences(cfg, expected_config)
+        raise ValueError(
+            f"{path}: checkpoint config differs from the expected one: "
+            + ", ".join(f"{k}={a!r} (expected {b!r})" for k, (a, b) in diff.items())
+        )
+    model = SparsePose(cfg, load_encoder_weights=False)
+    state = ckpt["state_dict"]
+    own = model.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    shapes = [
+        f"{k} {tuple(state[k].shape)} vs {tuple(v.shape)}"
+        for k, v in own.items()
+        if k in state and state[k].shape != v.shape
+    ]
+    if missing or unexpected or shapes:
+        raise ValueError(
+            f"{path}: weights do not fit the config: missing {missing[:5]}, "
+            f"unexpected {unexpected[:5]}, shape mismatches {shapes[:5]}"
+        )
+    model.load_state_dict(state)
+    return model.to(map_location).eval()
+
+
+def _as_image(img: Any, i: int) -> torch.Tensor:
+    """One image as float ``(3, H, W)`` in [0, 1]; accepts torch/numpy, CHW or HWC, uint8."""
+    x = torch.as_tensor(np.asarray(img)) if not isinstance(img, torch.Tensor) else img
+    if x.dim() == 3 and x.shape[0] != 3 and x.shape[-1] == 3:
+        x = x.permute(2, 0, 1)
+    if x.dim() != 3 or x.shape[0] != 3:
+        raise ValueError(f"image {i}: expected (3, H, W) or (H, W, 3), got {tuple(x.shape)}")
+    if x.dtype == torch.uint8:
+        return x.float() / 255.0
+    return x.float()
+
+
+def _check_intrinsics(K: Any, n: int) -> torch.Tensor:
+    if K is None:
+        raise ValueError("K is required: SparsePose needs the known intrinsics of every image")
+    if isinstance(K, Sequence) and not isinstance(K, torch.Tensor):
+        K = torch.stack([torch.as_tensor(np.asarray(k), dtype=torch.float64) for k in K])
+    K = torch.as_tensor(K, dtype=torch.float64)
+    if K.shape == (3, 3):
+        K = K.expand(n, 3, 3)
+    if K.shape != (n, 3, 3):
+        raise ValueError(f"K: expected shape ({n}, 3, 3) or (3, 3), got {tuple(K.shape)}")
+    for i in range(n):
+        fx, fy = float(K[i, 0, 0]), float(K[i, 1, 1])
+        if not (np.isfinite(fx) and np.isfinite(fy)):
+            raise ValueError(f"image {i}: focal length missing (fx={fx}, fy={fy})")
+        if fx <= 0 or fy <= 0:
+            raise ValueError(f"image {i}: focal length must be positive, got fx={fx}, fy={fy}")
+    if not torch.isfinite(K).all():
+        raise ValueError("K: contains non-finite values")
+    return K
+
+
+@torch.no_grad()
+def predict_poses(
+    model: SparsePose, images: Any, K: Any, return_steps: bool = False, seed: int = 0
+) -> dict[str, torch.Tensor]:
+    """Camera poses of C images of one object, in the canonical frame (image 0 = reference).
+
+    Each image is resized to the model's ``image_size`` (square; the aspect ratio changes
+    and K is adjusted exactly, see :func:`~sparsepose_lite.cameras.crop_resize_intrinsics`).
+
+    Args:
+        model: a :class:`SparsePose` (e.g. from :func:`load_model`).
+        images: ``(C, 3, H, W)`` tensor, or a list of C images ``(3, H_i, W_i)`` / ``(H_i, W_i, 3)``
+            of any sizes, float in [0, 1] or uint8.
+        K: ``(C, 3, 3)`` (or one ``(3, 3)`` for all) pixel intrinsics of the given images.
+        return_steps: also return every refinement step.
+        seed: seed of the refiner's sample points (same seed, same output).
+
+    Returns:
+        dict with ``R (C, 3, 3)`` and ``t (C, 3)`` (OpenCV world-to-camera, float32, CPU);
+        with ``return_steps`` also ``R_steps (T+1, C, 3, 3)``, ``t_steps (T+1, C, 3)``.
+
+    Raises:
+        ValueError: fewer than 2 images, more than the model takes, a bad image shape, or a
+            missing or non-positive focal length.
+    """
+    if isinstance(images, torch.Tensor) and images.dim() == 4:
+        images = list(images)
+    if not isinstance(images, Sequence) or isinstance(images, (str, bytes)):
+        raise ValueError("images: expected a (C, 3, H, W) tensor or a list of images")
+    n = len(images)
+    if n < 2:
+        raise ValueError(f"need at least 2 images to estimate relative poses, got {n}")
+    if n > model.cfg.max_views:
+        raise ValueError(f"got {n} images; this model takes at most {model.cfg.max_views}")
+    K = _check_intrinsics(K, n)
+    S = model.cfg.image_size
+    device = next(model.parameters()).device
+    imgs, Ks = [], []
+    for i, img in enumerate(images):
+        x = _as_image(img, i)
+        H, W = x.shape[-2:]
+        if (H, W) != (S, S):
+            x = F.interpolate(
+                x[None], size=(S, S), mode="bilinear", align_corners=False, antialias=True
+            )[0]
+        box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
+        Ks.append(crop_resize_intrinsics(K[i], box, (S, S)))
+        imgs.append(x.clamp(0.0, 1.0))
+    batch_images = torch.stack(imgs)[None].to(device)
+    batch_K = torch.stack(Ks)[None].to(device=device, dtype=torch.float32)
+    mask = torch.ones(1, n, dtype=torch.bool, device=device)
+    gen = torch.Generator(device=device).manual_seed(seed)
+    was_training = model.training
+    model.eval()
+    try:
+        out = model(batch_images, batch_K, mask, generator=gen)
+    finally:
+        model.train(was_training)
+    result = {"R": out["R"][0].float().cpu(), "t": out["t"][0].float().cpu()}
+    if return_steps:
+        result["R_steps"] = out["R_steps"][:, 0].float().cpu()
+        result["t_steps"] = out["t_steps"][:, 0].float().cpu()
+    return result
