@@ -326,6 +326,7 @@ def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool
     from .data.dataset import CO3DDataset, OnTheFlyDataset, collate
     from .model import SparsePose
     from .model.config import CHECKPOINT_VERSION, get_preset
+    from .model.inference import save_model
 
     world_size, rank, local_rank = _dist_info()
     distributed = world_size > 1
@@ -400,10 +401,8 @@ def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool
                  "train_seconds": seconds, "rng": _rng_state(),
                  "point_generator": point_gen.get_state()}
         atomic_torch_save(state, ckpt_path)
-        atomic_torch_save({"version": CHECKPOINT_VERSION, "config": model_cfg.to_dict(),
-                           "state_dict": model.state_dict(), "step": step,
-                           "train_seconds": seconds, "run_config": json.dumps(cfg.to_dict())},
-                          out / "model.pt")
+        save_model(model, out / "model.pt", step=step, train_seconds=seconds,
+                   run_config=json.dumps(cfg.to_dict()))
 
     step = start_step
     last_eval: dict[str, float] = {}

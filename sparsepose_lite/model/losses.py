@@ -73,7 +73,10 @@ def general_robust_loss(
     out = torch.where(alpha == 2.0, 0.5 * sq, general)
     out = torch.where(alpha == 0.0, torch.log1p(0.5 * sq), out)
     out = torch.where(alpha == -math.inf, -torch.expm1(-0.5 * sq), out)
-    out = torch.where(alpha == math.inf, torch.expm1(0.5 * sq), out)
+    # the +inf branch overflows for large x: feed it a safe input where it is not selected, so
+    # the unselected inf never meets a zero gradient in backward (0 * inf = NaN)
+    is_inf = alpha == math.inf
+    out = torch.where(is_inf, torch.expm1(0.5 * torch.where(is_inf, sq, torch.zeros_like(sq))), out)
     return out
 
 

@@ -155,3 +155,14 @@ def test_no_robust_kernel_is_the_plain_mean(batch):
     # each real camera i >= 1 is off by 0.5; rotation residual sqrt(eps); two stages
     assert float(loss) == pytest.approx(2 * 0.5, abs=1e-3)
     assert logs["trans_init"] == pytest.approx(0.5, abs=1e-5)
+
+
+def test_gradient_finite_for_large_residuals_at_every_alpha():
+    # regression: the alpha = +inf branch overflowed and leaked NaN into every alpha's gradient
+    from sparsepose_lite.model.losses import general_robust_loss
+
+    for dtype in (torch.float32, torch.float64):
+        for alpha in (0.0, 0.5, 1.0, 2.0, -2.0, float("-inf")):
+            x = torch.tensor([1.0, 10.0, 14.0, 100.0, 1e4], dtype=dtype, requires_grad=True)
+            general_robust_loss(x, alpha, 1.0).sum().backward()
+            assert torch.isfinite(x.grad).all(), (dtype, alpha, x.grad)
