@@ -10,4 +10,11 @@ Layers (imports run downward only):
 * training, evaluation, baselines; then figures and the command line on top.
 """
 
+import os as _os
+
+# OpenMP threads that spin while waiting make torch's 2-thread CPU kernels 5-15x slower when
+# another process shares the cores (measured: 140 vs 1390 images/s rendering at 64^2). It only
+# takes effect if set before torch is first imported; a user's own setting wins.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 __version__ = "0.1.0"

@@ -211,13 +211,14 @@ def _set_rng_state(state: dict[str, Any]) -> None:
 
 
 def evaluate_model(model, cfg: RunConfig, device, views=None, sequences=None, split="test",
-                   progress: bool = False) -> dict[str, float]:
+                   frame_window: int | None = None) -> dict[str, float]:
     """Held-out metrics of ``model`` on the world's test categories (uniform protocol).
 
     For each C in ``views`` and each category, ``sequences`` sequences; metrics per sequence by
     :func:`sparsepose_lite.metrics.camera_metrics`, then averaged per category, then over
     categories. Returns ``{"rra@15/C=3": ..., "rra@15": mean over C, ...}`` for the refined
-    output and the initial estimate (``init_`` prefix).
+    output and the initial estimate (``init_`` prefix). ``frame_window`` restricts the views to
+    that many consecutive orbit frames (how a curriculum's current stage is scored).
     """
     import torch
 
@@ -235,7 +236,11 @@ def evaluate_model(model, cfg: RunConfig, device, views=None, sequences=None, sp
 
         n = sequences * len(TEST_CATEGORIES if split == "test" else TRAIN_CATEGORIES)
         ds = OnTheFlyDataset(split=split, num_views=C, image_size=cfg.image_size, length=n,
-                             n_frames=cfg.n_frames, mode="eval", seed=10_000 + C)
+                             n_frames=cfg.n_frames, mode="eval", seed=10_000 + C,
+                             frame_window=frame_window,
+                             # RelPose's uniform protocol spans the whole orbit; inside a window
+                             # the views are a fixed-seed random subset
+                             protocol="random" if frame_window else "uniform")
         records = {"final": [], "init": []}
         gen = torch.Generator(device="cpu").manual_seed(1234 + C)
         for start in range(0, n, 8):
@@ -273,9 +278,11 @@ def plot_learning_curve(metrics_csv: Path, out_png: Path) -> None:
         return
     minutes = [float(r["train_seconds"]) / 60 for r in rows]
     fig, ax = plt.subplots(figsize=(5, 3.2), dpi=100)
-    for key, label in (("rra@15", "refined"), ("init_rra@15", "initial estimate"), ("cc@0.2", "CC@0.2")):
+    for key, label in (("rra@15", "RRA@15 refined"), ("init_rra@15", "RRA@15 initial estimate"),
+                       ("cc@0.2", "CC@0.2"), ("win_rra@15", "RRA@15 on the curriculum's window")):
         if key in rows[0]:
-            ax.plot(minutes, [100 * float(r[key]) for r in rows], marker="o", ms=3, label=label)
+            ax.plot(minutes, [100 * float(r[key]) for r in rows], marker="o", ms=3, label=label,
+                    ls=":" if key.startswith("win_") else "-")
     ax.set_xlabel("training time (minutes)")
     ax.set_ylabel("held-out accuracy (%)")
     ax.set_ylim(0, 100)
@@ -455,14 +462,21 @@ def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool
                 if is_main and (step % cfg.eval_every == 0 or step == cfg.steps):
                     t_eval = time.perf_counter()
                     last_eval = evaluate_model(model, cfg, dev)
+                    # also score the curriculum's current baselines (NaN: whole orbit already)
+                    win = evaluate_model(model, cfg, dev, frame_window=window) if window else {}
+                    last_eval.update({f"win_{k}": win.get(k, float("nan"))
+                                      for k in ("rra@15", "init_rra@15")})
                     row = {"step": step, "train_seconds": round(train_seconds, 2),
                            **{k: round(v, 4) for k, v in last_eval.items()}}
                     append_csv(out / "metrics.csv", row)
                     plot_learning_curve(out / "metrics.csv", out / "learning_curve.png")
-                    bar.write(f"step {step}: held-out RRA@15 {100 * last_eval['rra@15']:.1f}% "
-                              f"(init {100 * last_eval['init_rra@15']:.1f}%), "
-                              f"CC@0.2 {100 * last_eval['cc@0.2']:.1f}% "
-                              f"[eval {time.perf_counter() - t_eval:.0f}s]")
+                    msg = (f"step {step}: held-out RRA@15 {100 * last_eval['rra@15']:.1f}% "
+                           f"(init {100 * last_eval['init_rra@15']:.1f}%), "
+                           f"CC@0.2 {100 * last_eval['cc@0.2']:.1f}%")
+                    if window:
+                        msg += (f"; on the {window}-frame window RRA@15 "
+                                f"{100 * last_eval['win_rra@15']:.1f}%")
+                    bar.write(msg + f" [eval {time.perf_counter() - t_eval:.0f}s]")
                 if step % cfg.checkpoint_every == 0 or step == cfg.steps:
                     save(step, train_seconds)
                 new_window = frame_window_at(cfg, step)
@@ -508,6 +522,10 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch-size", type=int, help="sequences per step (per process)")
     p.add_argument("--lr", type=float)
     p.add_argument("--seed", type=int)
+    p.add_argument("--curriculum", metavar="STEP:WINDOW,...",
+                   help="frame windows by step, e.g. '0:15,1000:40,2000:0' (0 = whole orbit); "
+                        "'none' trains on the whole orbit from the start (the paper)")
+    p.add_argument("--views", metavar="LO-HI", help="range of C per sequence, e.g. 3-9")
     p.add_argument("--encoder", metavar="PATH",
                    help="start from this pretrained encoder file (sparsepose-lite pretrain-encoder), frozen")
     p.add_argument("--max-minutes", type=float,
@@ -524,6 +542,23 @@ def _parse_value(text: str) -> Any:
         return text
 
 
+def parse_curriculum(text: str) -> tuple:
+    """``"0:15,1000:0"`` -> ``((0, 15), (1000, 0))``; ``"none"`` -> ``()``.
+
+    >>> parse_curriculum("0:15, 500:40,1000:0")
+    ((0, 15), (500, 40), (1000, 0))
+    """
+    if text.strip().lower() in ("none", ""):
+        return ()
+    try:
+        items = [tuple(int(v) for v in part.split(":")) for part in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--curriculum {text!r}: expected STEP:WINDOW pairs, e.g. 0:15,1000:0") from None
+    if any(len(i) != 2 or i[0] < 0 or i[1] < 0 for i in items) or [i[0] for i in items] != sorted(i[0] for i in items):
+        raise ValueError(f"--curriculum {text!r}: expected increasing STEP:WINDOW pairs (WINDOW >= 0)")
+    return tuple(items)
+
+
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     over: dict[str, Any] = {}
     if args.data:
@@ -533,6 +568,16 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     for name, key in (("steps", "steps"), ("batch_size", "batch_size"), ("lr", "lr"), ("seed", "seed")):
         if getattr(args, name) is not None:
             over[key] = getattr(args, name)
+    if getattr(args, "curriculum", None):
+        over["curriculum"] = parse_curriculum(args.curriculum)
+    if getattr(args, "views", None):
+        try:
+            lo, hi = (int(v) for v in args.views.split("-"))
+        except ValueError:
+            raise ValueError(f"--views {args.views!r}: expected LO-HI, e.g. 3-9") from None
+        if not 2 <= lo <= hi:
+            raise ValueError(f"--views {args.views!r}: need 2 <= LO <= HI")
+        over["views"] = (lo, hi)
     mo: dict[str, Any] = {}
     if getattr(args, "encoder", None):
         if not Path(args.encoder).is_file():

@@ -43,6 +43,7 @@ _CHOICES = {
     "refine_positional_encoding": ("fourier", "raw", "none"),
     "rotation_update": ("6d", "axis_angle"),
     "init_translation": ("look_at", "direct"),
+    "init_tokens": ("global", "patches"),
     "rotation_loss": ("frobenius", "quaternion"),
     "translation_residual": ("squared", "l2"),
 }
@@ -89,6 +90,12 @@ class SparsePoseConfig:
     init_mlp_hidden: int = 256
     init_mlp_layers: int = 3
     """Hidden layers of N_init (the table says 3; the main text says 2)."""
+    init_tokens: str = "global"
+    """Departure (a switch): ``"patches"`` gives ``T_init`` each image's global vector *and* its
+    feature map average-pooled to ``init_patch_grid`` x ``init_patch_grid`` patch tokens (with a
+    learnable patch-position embedding), so attention can compare local content across views;
+    the global token's output feeds N_init. ``"global"``: one token per image (the paper)."""
+    init_patch_grid: int = 4
     init_translation: str = "look_at"
     """Departure (a switch): ``"look_at"`` reads N_init's translation output as an offset from
     ``t = e_z - R e_z``, the camera with rotation R that looks at the canonical centre (0, 0, 1)

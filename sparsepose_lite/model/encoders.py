@@ -231,7 +231,8 @@ def build_encoder(cfg: SparsePoseConfig, load_weights: bool = True) -> nn.Module
         FileNotFoundError: the weights file does not exist.
     """
     if cfg.encoder == "cnn":
-        needs_map = not cfg.init_only and cfg.refine_features == "encoder"
+        needs_map = (not cfg.init_only and cfg.refine_features == "encoder") or \
+            cfg.init_tokens == "patches"
         enc: nn.Module = CNNEncoder(
             cfg.cnn_channels, cfg.feature_dim if needs_map else 0, cfg.global_dim
         )

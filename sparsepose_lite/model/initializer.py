@@ -8,6 +8,12 @@ quaternion.
 translation output is an offset from ``e_z - R e_z``, the pose whose camera looks at the
 canonical centre (0, 0, 1) from distance 1; ``"direct"`` is the paper's plain regression.
 
+**Patch tokens** (``init_tokens="patches"``, a documented departure): besides the global
+vector, each image contributes ``g x g`` tokens of its pooled feature map, each with the view's
+index embedding plus a learnable patch-position embedding; ``N_init`` reads the outputs at the
+global tokens. One vector per image can only say what an image looks like, not where its
+content reappears in another view; patch tokens let the attention match content across views.
+
 **Camera 0 is fixed, not predicted.** In the canonical frame camera 0 is ``R = I, t = 0`` by
 definition, so a prediction for it could only be wrong; its token still takes part in the
 attention (index embedding 0 marks it as the reference) but its output is replaced by the
@@ -61,6 +67,8 @@ class PoseInitializer(nn.Module):
         mlp_layers: int,
         max_views: int,
         translation: str = "look_at",
+        patch_dim: int = 0,
+        patch_grid: int = 4,
     ) -> None:
         super().__init__()
         if translation not in ("look_at", "direct"):
@@ -71,15 +79,23 @@ class PoseInitializer(nn.Module):
         self.transformer = ViewTransformer(dim, layers, heads, ff_dim)
         self.head = MLP(dim, mlp_hidden, mlp_layers, 7)  # quaternion (4) + translation (3)
         self.max_views = max_views
+        self.patch_grid = patch_grid
+        if patch_dim > 0:  # patch tokens (init_tokens="patches")
+            self.patch_proj = nn.Linear(patch_dim, dim)
+            self.patch_embedding = nn.Parameter(torch.randn(patch_grid * patch_grid, dim) * 0.02)
+        else:
+            self.patch_proj = None
 
     def forward(
-        self, global_feats: torch.Tensor, mask: torch.Tensor
+        self, global_feats: torch.Tensor, mask: torch.Tensor,
+        feature_maps: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Initial canonical-frame poses.
 
         Args:
             global_feats: ``(B, C, in_dim)`` one vector per image.
             mask: ``(B, C)`` bool, True for real views; view 0 must be real.
+            feature_maps: ``(B, C, D, h, w)``, needed with patch tokens.
 
         Returns:
             ``R (B, C, 3, 3)``, ``t (B, C, 3)`` (OpenCV world-to-camera, camera 0 = identity)
@@ -89,9 +105,23 @@ class PoseInitializer(nn.Module):
         if C > self.max_views:
             raise ValueError(f"got C={C} views; this model takes at most {self.max_views}")
         f = self.proj(global_feats) + self.index_embedding[:C]
-        g = self.transformer(f, mask)
+        if self.patch_proj is None:
+            g = self.transformer(f, mask)
+        else:
+            if feature_maps is None:
+                raise ValueError("patch tokens need the encoder's feature maps (B, C, D, h, w)")
+            G = self.patch_grid
+            pooled = F.adaptive_avg_pool2d(feature_maps.flatten(0, 1), G)  # (B*C, D, G, G)
+            patches = self.patch_proj(pooled.flatten(2).transpose(1, 2)).unflatten(0, (B, C))
+            patches = patches + self.patch_embedding + self.index_embedding[:C, None]
+            tokens = torch.cat([f[:, :, None], patches], dim=2)  # (B, C, 1 + G*G, dim)
+            token_mask = mask[:, :, None].expand(B, C, 1 + G * G)
+            out_tokens = self.transformer(tokens.flatten(1, 2), token_mask.flatten(1, 2))
+            g = out_tokens.unflatten(1, (C, 1 + G * G))[:, :, 0]
         out = self.head(g)
-        q = F.normalize(out[..., :4], dim=-1, eps=1e-6)
+        # offset by the identity quaternion: an untrained N_init starts near R = I (a small
+        # departure that only changes the starting point of training)
+        q = F.normalize(out[..., :4] + out.new_tensor([1.0, 0.0, 0.0, 0.0]), dim=-1, eps=1e-6)
         free = reference_and_padding(mask)
         identity_q = torch.tensor([1.0, 0.0, 0.0, 0.0], dtype=q.dtype, device=q.device)
         q = torch.where(free[..., None], q, identity_q)

@@ -74,6 +74,8 @@ class SparsePose(nn.Module):
             cfg.init_mlp_layers,
             cfg.max_views,
             cfg.init_translation,
+            patch_dim=self.encoder.feature_dim if cfg.init_tokens == "patches" else 0,
+            patch_grid=cfg.init_patch_grid,
         )
         refine_dim = 3 if cfg.refine_features == "rgb" else self.encoder.feature_dim
         self.refiner = None if cfg.init_only else PoseRefiner(cfg, refine_dim)
@@ -133,7 +135,7 @@ class SparsePose(nn.Module):
         check_inputs(images, K, mask)
         K = K.to(images.dtype)
         fmap, gvec = self.encode(images, mask)
-        R0, t0, q0 = self.initializer(gvec, mask)
+        R0, t0, q0 = self.initializer(gvec, mask, fmap if self.cfg.init_tokens == "patches" else None)
         R_list, t_list = [R0], [t0]
         if self.refiner is not None:
             source = images if self.cfg.refine_features == "rgb" else fmap

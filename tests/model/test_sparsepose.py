@@ -152,3 +152,24 @@ def test_overfits_one_batch():
         losses.append(loss.item())
     assert losses[-1] < losses[0] / 10, (losses[0], losses[-1])
     assert logs["rot_deg_final"] < 10.0, logs
+
+
+def test_patch_tokens_initializer_runs_masks_and_trains():
+    from sparsepose_lite.model import SparsePose
+
+    from .conftest import tiny_config
+
+    torch.manual_seed(0)
+    model = SparsePose(tiny_config(init_tokens="patches", init_patch_grid=2, refine_steps=1))
+    B, C = 2, 4
+    images = torch.rand(B, C, 3, 32, 32)
+    K = torch.tensor([[30.0, 0, 15.5], [0, 30.0, 15.5], [0, 0, 1]]).expand(B, C, 3, 3)
+    mask = torch.tensor([[True] * 4, [True, True, True, False]])
+    out = model(images, K, mask, generator=torch.Generator().manual_seed(0))
+    # the padded view changes nothing for the real ones of sequence 1
+    out3 = model(images[1:, :3], K[1:, :3], mask[1:, :3], generator=torch.Generator().manual_seed(0))
+    assert torch.allclose(out["R_init"][1, :3], out3["R_init"][0], atol=1e-5)
+    # patch embedding and projection get gradients
+    out["R_init"].sum().backward()
+    assert model.initializer.patch_proj.weight.grad.abs().sum() > 0
+    assert model.initializer.patch_embedding.grad.abs().sum() > 0
