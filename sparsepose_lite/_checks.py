@@ -61,10 +61,9 @@ def check_finite(x: torch.Tensor, name: str) -> None:
 def check_same_leading(a: torch.Tensor, b: torch.Tensor, na: str, nb: str, trail_a: int, trail_b: int) -> None:
     """Raise ``ValueError`` unless the leading (batch) dims of ``a`` and ``b`` broadcast."""
     la, lb = a.shape[: a.dim() - trail_a], b.shape[: b.dim() - trail_b]
-    try:
-        torch.broadcast_shapes(la, lb)
-    except RuntimeError:
+    # by hand: torch.broadcast_shapes imports sympy on first use (~1 s per process)
+    if any(x != y and 1 not in (x, y) for x, y in zip(reversed(la), reversed(lb))):
         raise ValueError(
             f"{na} {tuple(a.shape)} and {nb} {tuple(b.shape)}: leading dimensions "
             f"{tuple(la)} and {tuple(lb)} do not broadcast"
-        ) from None
+        )

@@ -44,6 +44,7 @@ _CHOICES = {
     "rotation_update": ("6d", "axis_angle"),
     "init_translation": ("look_at", "direct"),
     "init_tokens": ("global", "patches"),
+    "encoder_input": ("single", "paired"),
     "rotation_loss": ("frobenius", "quaternion"),
     "translation_residual": ("squared", "l2"),
 }
@@ -90,6 +91,11 @@ class SparsePoseConfig:
     init_mlp_hidden: int = 256
     init_mlp_layers: int = 3
     """Hidden layers of N_init (the table says 3; the main text says 2)."""
+    encoder_input: str = "single"
+    """Departure (a switch, CNN only): ``"paired"`` stacks every view with the reference view 0
+    as a 6-channel input (early fusion), so the CNN can compare the two images pixel by pixel;
+    the only variant of the prototypes that learned relative poses in CPU minutes
+    (``DESIGN.md``). ``"single"``: each image alone (the paper)."""
     init_tokens: str = "global"
     """Departure (a switch): ``"patches"`` gives ``T_init`` each image's global vector *and* its
     feature map average-pooled to ``init_patch_grid`` x ``init_patch_grid`` patch tokens (with a
@@ -182,6 +188,8 @@ class SparsePoseConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.init_dim % self.init_heads or self.refine_dim % self.refine_heads:
             raise ValueError("init_dim / refine_dim must be divisible by init_heads / refine_heads")
+        if self.encoder_input == "paired" and self.encoder != "cnn":
+            raise ValueError("encoder_input='paired' needs the CNN encoder (6-channel input)")
         lo, hi = self.robust_alpha_range
         if not 0.0 <= lo < hi <= 4.0:
             raise ValueError(f"robust_alpha_range must satisfy 0 <= lo < hi <= 4, got {(lo, hi)}")

@@ -33,9 +33,9 @@ IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
 
-def _check_images(images: torch.Tensor) -> None:
-    if images.dim() != 4 or images.shape[1] != 3:
-        raise ValueError(f"images: expected shape (N, 3, H, W), got {tuple(images.shape)}")
+def _check_images(images: torch.Tensor, channels: int = 3) -> None:
+    if images.dim() != 4 or images.shape[1] != channels:
+        raise ValueError(f"images: expected shape (N, {channels}, H, W), got {tuple(images.shape)}")
 
 
 def _conv_block(c_in: int, c_out: int, stride: int) -> nn.Sequential:
@@ -61,6 +61,8 @@ class CNNEncoder(nn.Module):
             ``None`` for the map (when nothing samples it: ``init_only`` or RGB refinement,
             so that no parameter is left without a gradient).
         global_dim: G, width of the global vector.
+        in_channels: 3 (one RGB image), or 6 for a view stacked with the reference view
+            (``encoder_input="paired"``).
     """
 
     def __init__(
@@ -68,11 +70,13 @@ class CNNEncoder(nn.Module):
         channels: tuple[int, ...] = (32, 64, 128, 256),
         feature_dim: int = 64,
         global_dim: int = 256,
+        in_channels: int = 3,
     ) -> None:
         super().__init__()
         if len(channels) < 3:
             raise ValueError(f"channels: need at least 3 stages, got {channels}")
-        stages, c_in = [], 3
+        self.in_channels = in_channels
+        stages, c_in = [], in_channels
         for c in channels:
             stages.append(nn.Sequential(_conv_block(c_in, c, 2), _conv_block(c, c, 1)))
             c_in = c
@@ -83,7 +87,7 @@ class CNNEncoder(nn.Module):
 
     def forward(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``images (N, 3, H, W)`` in [0, 1] -> ``features (N, D, H/4, W/4)``, ``global (N, G)``."""
-        _check_images(images)
+        _check_images(images, self.in_channels)
         x = images * 2.0 - 1.0
         feats = None
         for i, stage in enumerate(self.stages):
@@ -234,7 +238,8 @@ def build_encoder(cfg: SparsePoseConfig, load_weights: bool = True) -> nn.Module
         needs_map = (not cfg.init_only and cfg.refine_features == "encoder") or \
             cfg.init_tokens == "patches"
         enc: nn.Module = CNNEncoder(
-            cfg.cnn_channels, cfg.feature_dim if needs_map else 0, cfg.global_dim
+            cfg.cnn_channels, cfg.feature_dim if needs_map else 0, cfg.global_dim,
+            in_channels=6 if cfg.encoder_input == "paired" else 3
         )
         if load_weights and cfg.encoder_weights is not None:
             load_cnn_weights(enc, cfg.encoder_weights)

@@ -93,6 +93,8 @@ class SparsePose(nn.Module):
         """E_init on the real views only: ``feature maps (B, C, D, h, w)``, ``global (B, C, G)``
         (zeros at padded views)."""
         B, C = mask.shape
+        if self.cfg.encoder_input == "paired":  # each view stacked with the reference view 0
+            images = torch.cat([images, images[:, :1].expand_as(images)], dim=2)
         feats, glob = self.encoder(images[mask])
         gvec = glob.new_zeros(B, C, glob.shape[-1])
         gvec[mask] = glob

@@ -173,3 +173,25 @@ def test_patch_tokens_initializer_runs_masks_and_trains():
     out["R_init"].sum().backward()
     assert model.initializer.patch_proj.weight.grad.abs().sum() > 0
     assert model.initializer.patch_embedding.grad.abs().sum() > 0
+
+
+def test_paired_input_sees_the_reference_view():
+    from sparsepose_lite.model import SparsePose
+
+    from .conftest import tiny_config
+
+    torch.manual_seed(0)
+    model = SparsePose(tiny_config(encoder_input="paired", refine_steps=1)).eval()
+    B, C = 1, 3
+    images = torch.rand(B, C, 3, 32, 32)
+    K = torch.tensor([[30.0, 0, 15.5], [0, 30.0, 15.5], [0, 0, 1]]).expand(B, C, 3, 3)
+    mask = torch.ones(B, C, dtype=torch.bool)
+    g = torch.Generator().manual_seed(0)
+    a = model(images, K, mask, generator=g)["R_init"]
+    # changing only the reference image changes the other views' features, hence their poses
+    images2 = images.clone()
+    images2[:, 0] = torch.rand(3, 32, 32)
+    b = model(images2, K, mask, generator=torch.Generator().manual_seed(0))["R_init"]
+    assert not torch.allclose(a[:, 1:], b[:, 1:])
+    with pytest.raises(ValueError, match="paired"):
+        tiny_config(encoder_input="paired", encoder="rgb")

@@ -1,0 +1,35 @@
+"""Data: CO3D's on-disk format, the ``generate`` command and the C-view datasets.
+
+* :mod:`sparsepose_lite.data.co3d` -- CO3D v2's layout and annotation schema, read (validated,
+  cameras converted to OpenCV) and written.
+* :mod:`sparsepose_lite.data.files` -- atomic, reproducible file writes and CO3D's image, mask
+  and depth encodings (re-exported by ``co3d``; neither imports torch at import time).
+* :mod:`sparsepose_lite.data.generate` -- ``sparsepose-lite generate``: the synthetic world to
+  disk in that format, reproducibly and resumably.
+* :mod:`sparsepose_lite.data.dataset` -- :class:`CO3DDataset` (any CO3D-format root),
+  :class:`OnTheFlyDataset` (rendered in memory), sampling protocols and :func:`collate`.
+
+Names are imported lazily so that ``import sparsepose_lite.data`` (and the CLI) stay fast.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_LAZY = {
+    "CO3DDataset": "dataset",
+    "OnTheFlyDataset": "dataset",
+    "collate": "dataset",
+    "sample_frame_indices": "dataset",
+    "load_category": "co3d",
+    "list_categories": "co3d",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

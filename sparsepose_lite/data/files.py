@@ -1,0 +1,194 @@
+"""Files: atomic, reproducible writes, and CO3D's image, mask and depth encodings.
+
+* Every write goes to a temporary file in the target folder, then ``os.replace``: a reader
+  sees the old file or the new one, never half of one.
+* The same object always gives the same bytes: JSON keys sorted, gzip ``mtime = 0``, PNG
+  (which carries no timestamp).
+* CO3D's encodings: RGB as JPEG or PNG; masks as uint8 PNG of ``P(foreground) * 255``; depth as
+  a 16-bit PNG whose uint16 values are the bits of float16 ``depth / scale_adjustment``.
+* Readers raise ``FileNotFoundError`` / ``ValueError`` naming the file and the annotation
+  field it came from, never a bare PIL error.
+"""
+
+from __future__ import annotations
+
+import gzip
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+# ----------------------------------------------------------------------------- atomic files
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (temp file in the same folder, then ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def dumps_json(obj: Any) -> bytes:
+    """JSON bytes with sorted keys, so the same object always gives the same bytes."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":")).encode("utf8")
+
+
+def gzip_bytes(data: bytes) -> bytes:
+    """Gzip ``data`` deterministically (no file name, ``mtime = 0`` in the header)."""
+    buf = io.BytesIO()
+    with gzip.GzipFile(filename="", mode="wb", fileobj=buf, mtime=0, compresslevel=6) as f:
+        f.write(data)
+    return buf.getvalue()
+
+
+def write_jgz(path: str | os.PathLike, obj: Any) -> None:
+    """Write ``obj`` as gzip-compressed JSON (CO3D's ``.jgz``), atomically and reproducibly."""
+    atomic_write_bytes(path, gzip_bytes(dumps_json(obj)))
+
+
+def write_json(path: str | os.PathLike, obj: Any) -> None:
+    """Write ``obj`` as JSON, atomically and reproducibly."""
+    atomic_write_bytes(path, dumps_json(obj))
+
+
+def read_jgz(path: str | os.PathLike) -> Any:
+    """Read a gzip JSON file, with an error naming the file when it is missing or corrupt."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: annotation file not found")
+    try:
+        with gzip.open(path, "rt", encoding="utf8") as f:
+            return json.load(f)
+    except (OSError, EOFError, ValueError) as err:  # BadGzipFile is an OSError
+        raise ValueError(f"{path}: not a readable gzip JSON file ({err})") from None
+
+
+def read_json(path: str | os.PathLike) -> Any:
+    """Read a JSON file, with an error naming the file when it is missing or corrupt."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: file not found")
+    try:
+        return json.loads(path.read_text(encoding="utf8"))
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path}: not a readable JSON file ({err})") from None
+
+
+# ----------------------------------------------------------------------------- encodings
+
+
+def encode_png(array: np.ndarray, compress_level: int = 1) -> bytes:
+    """PNG bytes of a uint8 ``(H, W)`` / ``(H, W, 3)`` or uint16 ``(H, W)`` array.
+
+    PNG has no timestamp, so the same array always gives the same bytes.
+    """
+    from PIL import Image
+
+    if array.dtype not in (np.uint8, np.uint16):
+        raise ValueError(f"encode_png: expected uint8 or uint16, got {array.dtype}")
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(array)).save(
+        buf, format="PNG", compress_level=compress_level
+    )
+    return buf.getvalue()
+
+
+def encode_image(rgb: np.ndarray, ext: str = "png", jpeg_quality: int = 95) -> bytes:
+    """Encode a uint8 ``(H, W, 3)`` image as PNG or JPEG (by ``ext``)."""
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[-1] != 3:
+        raise ValueError(f"encode_image: expected uint8 (H, W, 3), got {rgb.dtype} {rgb.shape}")
+    if ext == "png":
+        return encode_png(rgb)
+    if ext in ("jpg", "jpeg"):
+        from PIL import Image
+
+        buf = io.BytesIO()
+        Image.fromarray(rgb).save(buf, format="JPEG", quality=jpeg_quality)
+        return buf.getvalue()
+    raise ValueError(f"encode_image: unknown image format {ext!r} (use 'png' or 'jpg')")
+
+
+def encode_mask(mask: np.ndarray) -> bytes:
+    """Encode a foreground probability ``(H, W)`` in [0, 1] (or bool) as CO3D's uint8 PNG."""
+    m = np.clip(np.asarray(mask, dtype=np.float32), 0.0, 1.0)
+    return encode_png(np.round(m * 255.0).astype(np.uint8))
+
+
+def encode_depth(depth: np.ndarray, scale_adjustment: float = 1.0) -> bytes:
+    """Encode depth ``(H, W)`` as CO3D does: float16 ``depth / scale_adjustment`` as uint16 PNG.
+
+    Non-finite or negative depth is stored as 0 (no depth).
+    """
+    d = np.asarray(depth, dtype=np.float32) / float(scale_adjustment)
+    d = np.where(np.isfinite(d) & (d > 0), d, 0.0)
+    if d.ndim != 2:
+        raise ValueError(f"encode_depth: expected (H, W), got {d.shape}")
+    if d.max(initial=0.0) > np.finfo(np.float16).max:
+        raise ValueError(
+            f"encode_depth: depth / scale_adjustment reaches {d.max():.4g}, beyond float16; "
+            "raise scale_adjustment"
+        )
+    return encode_png(d.astype(np.float16).view(np.uint16))
+
+
+def _open_image(path: Path, field_name: str):
+    from PIL import Image, UnidentifiedImageError
+
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: file not found (annotation field {field_name})")
+    try:
+        img = Image.open(path)
+        img.load()
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as err:
+        raise ValueError(
+            f"{path}: corrupt or unreadable image (annotation field {field_name}): {err}"
+        ) from None
+    return img
+
+
+def load_image(path: str | os.PathLike, field_name: str = "image.path") -> np.ndarray:
+    """Read an RGB image as uint8 ``(H, W, 3)``; errors name the file and the annotation field."""
+    with _open_image(Path(path), field_name) as img:
+        return np.asarray(img.convert("RGB"))
+
+
+def load_mask(path: str | os.PathLike, field_name: str = "mask.path") -> np.ndarray:
+    """Read a CO3D mask PNG as foreground probability, float32 ``(H, W)`` in [0, 1]."""
+    with _open_image(Path(path), field_name) as img:
+        return np.asarray(img.convert("L"), dtype=np.float32) / 255.0
+
+
+def load_depth(
+    path: str | os.PathLike, scale_adjustment: float = 1.0, field_name: str = "depth.path"
+) -> np.ndarray:
+    """Read a CO3D depth PNG as float32 ``(H, W)``: float16 bits times ``scale_adjustment``.
+
+    Example:
+        >>> import tempfile, numpy as np
+        >>> p = tempfile.mktemp(suffix=".png")
+        >>> atomic_write_bytes(p, encode_depth(np.full((2, 3), 2.5)))
+        >>> load_depth(p).tolist()
+        [[2.5, 2.5, 2.5], [2.5, 2.5, 2.5]]
+    """
+    path = Path(path)
+    with _open_image(path, field_name) as img:
+        if img.mode not in ("I;16", "I;16B", "I"):
+            raise ValueError(
+                f"{path}: depth PNG must be 16-bit, got PIL mode {img.mode} ({field_name})"
+            )
+        bits = np.array(img, dtype=np.uint16)
+    d = bits.view(np.float16).astype(np.float32) * float(scale_adjustment)
+    d[~np.isfinite(d)] = 0.0
+    return d

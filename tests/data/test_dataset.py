@@ -1,0 +1,258 @@
+"""Datasets: crops and intrinsics (exactly), sampling protocols, canonical frame, collate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+
+from sparsepose_lite.cameras import crop_resize_intrinsics, principal_ray_intersection, project
+from sparsepose_lite.data.dataset import (
+    CO3DDataset,
+    OnTheFlyDataset,
+    collate,
+    crop_resize,
+    sample_frame_indices,
+    square_box,
+)
+from sparsepose_lite.data.generate import sequence_seed
+
+from . import fake_world
+
+# ----------------------------------------------------------------------------- crops
+
+
+def test_square_box_hand_worked():
+    m = torch.zeros(30, 50)
+    m[10:20, 20:40] = 1  # 20 wide, 10 high, centre (30, 15)
+    assert square_box(m, margin=0.1).tolist() == [19, 4, 41, 26]  # side ceil(22.0) = 22
+
+
+@pytest.mark.parametrize(
+    "box, size", [((5, 3, 29, 27), 12), ((5, 3, 29, 27), 40), ((-6, -4, 30, 32), 18)]
+)
+def test_crop_content_matches_crop_intrinsics(box, size):
+    # a linear ramp I(u, v) = 0.01 u + 0.02 v + 0.1 sampled at OpenCV pixel centres; after the
+    # crop, each output pixel must hold the ramp's value at the source point that the adjusted
+    # K says it shows (exact for bilinear resampling of a linear function, away from borders)
+    H, W = 32, 36
+    v, u = torch.meshgrid(
+        torch.arange(H, dtype=torch.float64), torch.arange(W, dtype=torch.float64), indexing="ij"
+    )
+    ramp = lambda uu, vv: 0.01 * uu + 0.02 * vv + 0.1
+    img = ramp(u, v)[None]
+    b = torch.tensor(box)
+    out = crop_resize(img.double(), b, size)[0].double()
+    K = torch.tensor([[50.0, 0, 17], [0, 50.0, 15], [0, 0, 1]], dtype=torch.float64)
+    Kc = crop_resize_intrinsics(K, b.double(), (size, size))
+    vv, uu = torch.meshgrid(
+        torch.arange(size, dtype=torch.float64),
+        torch.arange(size, dtype=torch.float64),
+        indexing="ij",
+    )
+    src = torch.stack([uu, vv, torch.ones_like(uu)], -1) @ (K @ torch.linalg.inv(Kc)).T
+    foot = (b[2] - b[0]).item() / size + 1  # footprint of the resampling filter in source pixels
+    lo_u, hi_u = (
+        max(0, b[0].item()) + foot,
+        min(W, b[2].item()) - 1 - foot,
+    )  # away from image and crop edges
+    lo_v, hi_v = max(0, b[1].item()) + foot, min(H, b[3].item()) - 1 - foot
+    inside = (
+        (src[..., 0] > lo_u) & (src[..., 0] < hi_u) & (src[..., 1] > lo_v) & (src[..., 1] < hi_v)
+    )
+    assert inside.sum() > 20
+    err = (out - ramp(src[..., 0], src[..., 1]))[inside].abs().max()
+    assert err < 1e-5
+
+
+def test_crop_pads_with_zeros_outside_the_image():
+    img = torch.ones(1, 10, 10)
+    out = crop_resize(img, torch.tensor([-10, 0, 10, 20]), 20)  # left half and bottom half outside
+    assert out[0, :10, :10].max() == 0 and out[0, 10:, :].max() == 0
+    assert torch.allclose(out[0, :10, 10:], torch.ones(10, 10))
+
+
+def _sphere(category: str, seed: int, index: int, frames: int, size: int):
+    return fake_world.make_sequence(category, sequence_seed(seed, category, index), frames, size)
+
+
+def _colour_error(sample, seq, shift: float = 0.0) -> torch.Tensor:
+    """|image - colour(X)| at the projections of visible sphere points, per view (median)."""
+    g = torch.Generator().manual_seed(0)
+    n = torch.nn.functional.normalize(
+        torch.randn(4000, 3, generator=g, dtype=torch.float64), dim=-1
+    )
+    X = seq.center + seq.radius * n
+    errs = []
+    for c in range(sample["images"].shape[0]):
+        R, t = sample["R"][c].double(), sample["t"][c].double()
+        K = sample["K"][c].double().clone()
+        K[0, 2] += shift
+        eye = -R.T @ t
+        view = torch.nn.functional.normalize(eye - X, dim=-1)
+        vis = (n * view).sum(-1) > 0.5
+        uv, _ = project(X[vis], K, R, t)
+        S = sample["images"].shape[-1]
+        grid = ((uv + 0.5) / S * 2 - 1)[None, None].float()  # OpenCV centres -> grid_sample coords
+        inside = ((uv > 1) & (uv < S - 2)).all(-1)
+        got = F.grid_sample(sample["images"][c : c + 1], grid, align_corners=False)[0, :, 0].T
+        e = (got.double() - fake_world.colour(X[vis])).abs().max(-1).values[inside]
+        errs.append(e.median())
+    return torch.stack(errs)
+
+
+def test_3d_points_land_on_their_colour_after_crop(fake_root):
+    ds = CO3DDataset(fake_root, categories=["ball"], num_views=4, image_size=40, mode="eval")
+    s = ds[1]
+    seq = _sphere("ball", 3, 1, 12, 48)
+    good = _colour_error(s, seq)
+    assert good.max() < 0.005
+    assert (_colour_error(s, seq, shift=0.5) > 3 * good).all()  # half a pixel off is visible
+
+
+# ----------------------------------------------------------------------------- sampling
+
+
+def test_uniform_protocol_is_evenly_spaced():
+    for F_, C in [(100, 3), (100, 9), (12, 5), (7, 7)]:
+        idx = sample_frame_indices(F_, C, np.random.default_rng(F_ + C))
+        gaps = np.diff(idx)
+        assert len(set(idx)) == C and idx.min() >= 0 and idx.max() < F_
+        assert gaps.min() >= np.floor(F_ / C) and gaps.max() <= np.ceil(F_ / C)
+    with pytest.raises(ValueError, match="cannot draw 5"):
+        sample_frame_indices(4, 5, np.random.default_rng(0))
+
+
+def test_random_protocol_window():
+    for seed in range(20):
+        idx = sample_frame_indices(100, 5, np.random.default_rng(seed), "random", frame_window=10)
+        assert len(set(idx)) == 5 and idx.max() - idx.min() < 10
+
+
+def test_eval_is_fixed_and_order_shuffled(fake_root):
+    a = CO3DDataset(fake_root, num_views=5, image_size=24, mode="eval", seed=7)
+    b = CO3DDataset(fake_root, num_views=5, image_size=24, mode="eval", seed=7)
+    for i in range(len(a)):
+        sa, sb = a[i], b[i]
+        assert torch.equal(sa["frame_indices"], sb["frame_indices"]) and torch.equal(
+            sa["images"], sb["images"]
+        )
+    orders = [a[i]["frame_indices"] for i in range(len(a))]
+    assert any((o.diff() < 0).any() for o in orders)  # not in frame order
+    for o in orders:  # uniform: sorted gaps are floor/ceil of 12 / 5
+        g = np.diff(np.sort(o.numpy()))
+        assert g.min() >= 2 and g.max() <= 3
+
+
+def test_train_draws_vary_with_epoch_and_respect_range(fake_root):
+    ds = CO3DDataset(fake_root, num_views=(3, 6), image_size=24, mode="train", seed=1)
+    Cs, first = set(), ds[0]["frame_indices"]
+    for e in range(8):
+        ds.set_epoch(e)
+        s = ds[0]
+        Cs.add(s["images"].shape[0])
+        assert s["K"].shape[0] == s["R"].shape[0] == s["frame_indices"].shape[0]
+    assert Cs <= {3, 4, 5, 6} and len(Cs) > 1
+    ds.set_epoch(0)
+    assert torch.equal(ds[0]["frame_indices"], first)
+
+
+def test_canonical_frame(fake_root):
+    s = CO3DDataset(fake_root, num_views=5, image_size=24, mode="eval")[2]
+    Rc, tc, R, t = (s[k].double() for k in ("R_canonical", "t_canonical", "R", "t"))
+    assert (
+        torch.allclose(Rc[0], torch.eye(3, dtype=torch.float64), atol=1e-6)
+        and tc[0].abs().max() < 1e-6
+    )
+    assert torch.allclose(Rc[1] @ Rc[3].T, R[1] @ R[3].T, atol=1e-5)  # relative rotations kept
+    p = principal_ray_intersection(Rc, tc)
+    assert abs(p.norm().item() - 1.0) < 1e-4  # camera 0 at distance 1 from the intersection
+
+
+def test_split_set_lists_and_categories(fake_root):
+    ds = CO3DDataset(
+        fake_root, num_views=3, image_size=16, subset_name="synthetic", splits=("test",)
+    )
+    assert {s.category for s in ds.sequences} == {"globe"}
+    ds = CO3DDataset(fake_root, num_views=3, image_size=16)
+    assert {s.category for s in ds.sequences} == {"ball", "bead", "globe"} and len(ds) == 6
+
+
+def test_short_sequences_left_out(fake_root):
+    with (
+        pytest.warns(UserWarning, match="fewer than 13 frames"),
+        pytest.raises(ValueError, match="no sequence"),
+    ):
+        CO3DDataset(fake_root, num_views=13, image_size=16)
+
+
+def test_depth_loading(fake_root):
+    s = CO3DDataset(fake_root, num_views=3, image_size=24, mode="eval", load_depth=True)[0]
+    d, m = s["depths"], s["masks"]
+    assert d.shape == (3, 1, 24, 24)
+    assert ((d > 1.0) & (d < 4.0))[m > 0.99].all()  # the sphere is 1.6-2.4 units from the cameras
+
+
+# ----------------------------------------------------------------------------- collate
+
+
+def test_collate_pads_mixed_views(fake_root):
+    ds = CO3DDataset(fake_root, num_views=(3, 6), image_size=16, mode="train", seed=2)
+    items = [ds[i] for i in range(4)]
+    b = collate(items)
+    Cs = [it["images"].shape[0] for it in items]
+    B, Cmax = 4, max(Cs)
+    assert b["images"].shape == (B, Cmax, 3, 16, 16) and b["view_mask"].shape == (B, Cmax)
+    assert b["view_mask"].sum(1).tolist() == Cs
+    for i, C in enumerate(Cs):
+        assert torch.equal(b["R"][i, :C], items[i]["R"])
+        if C < Cmax:
+            assert torch.equal(b["R"][i, C:], torch.eye(3).expand(Cmax - C, 3, 3))
+            assert torch.equal(b["K"][i, C:], torch.eye(3).expand(Cmax - C, 3, 3))
+            assert b["images"][i, C:].abs().max() == 0
+    assert b["category"] == [it["category"] for it in items]
+
+
+# ----------------------------------------------------------------------------- on the fly
+
+
+def test_on_the_fly_matches_disk_sample_layout(fake, fake_root):
+    disk = CO3DDataset(fake_root, num_views=4, image_size=40, mode="eval")[0]
+    fly = OnTheFlyDataset(
+        num_views=4, image_size=40, render_size=48, n_frames=12, length=5, mode="eval", seed=3
+    )
+    s = fly[1]
+    assert set(s) == set(disk)
+    for k, v in disk.items():
+        if isinstance(v, torch.Tensor):
+            assert s[k].shape == v.shape and s[k].dtype == v.dtype, k
+    assert s["category"] == "bead"
+    assert torch.equal(fly[1]["images"], s["images"])  # eval: same item, same sample
+    seq = fake.make_sequence("bead", fly.world_seed(1), 12, 48)
+    assert _colour_error(s, seq).max() < 0.005  # the crop's K is exact on the fly too
+
+
+def test_on_the_fly_bad_arguments(fake):
+    with pytest.raises(ValueError, match="unknown categories"):
+        OnTheFlyDataset(categories=["teapot"])
+    with pytest.raises(ValueError, match="n_frames"):
+        OnTheFlyDataset(num_views=(3, 9), n_frames=5)
+    with pytest.raises(ValueError, match="num_views"):
+        OnTheFlyDataset(num_views=1)
+
+
+def test_crop_jitter_moves_boxes_and_keeps_k_exact(fake_root):
+    plain = CO3DDataset(fake_root, categories=["ball"], num_views=4, image_size=40, seed=4)
+    jit = CO3DDataset(
+        fake_root, categories=["ball"], num_views=4, image_size=40, seed=4, crop_jitter=0.2
+    )
+    a, b = plain[1], jit[1]
+    assert torch.equal(a["frame_indices"], b["frame_indices"]) and not torch.equal(
+        a["boxes"], b["boxes"]
+    )
+    assert _colour_error(b, _sphere("ball", 3, 1, 12, 48)).max() < 0.005
+    ev = CO3DDataset(fake_root, num_views=4, image_size=40, mode="eval", crop_jitter=0.2)
+    assert ev.crop_jitter == 0.0  # never in evaluation
+    with pytest.raises(ValueError, match="crop_jitter"):
+        CO3DDataset(fake_root, num_views=4, crop_jitter=0.7)

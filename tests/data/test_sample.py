@@ -1,0 +1,48 @@
+"""The committed sample ``data/synthetic/sample``: small, complete, made by its README's command."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import pytest
+
+from sparsepose_lite.data import co3d
+from sparsepose_lite.data import generate as gen
+from sparsepose_lite.data.dataset import CO3DDataset
+
+from .fake_world import real_world_available
+
+SAMPLE = Path(__file__).resolve().parents[2] / "data" / "synthetic" / "sample"
+pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="no committed sample")
+
+
+def test_sample_is_small_and_loads():
+    total = sum(p.stat().st_size for p in SAMPLE.rglob("*") if p.is_file())
+    assert total <= 5 * 2**20 * 0.999, f"sample is {total / 2**20:.2f} MiB"
+    for split, per_cat in (("train", 1), ("test", 2)):
+        settings = co3d.read_json(SAMPLE / f"generate_{split}.json")
+        assert settings["frames"] == 10 and settings["image_size"] == 64 and settings["seed"] == 0
+        ds = CO3DDataset(SAMPLE, num_views=9, image_size=32, mode="eval", subset_name="synthetic",
+                         splits=(split,))  # fmt: skip
+        cats = {s.category for s in ds.sequences}
+        assert len(ds) == per_cat * len(cats) and all(len(s) == 10 for s in ds.sequences)
+        assert ds[0]["images"].shape == (9, 3, 32, 32)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not real_world_available(), reason="sparsepose_lite.world not available")
+def test_sample_matches_its_command(tmp_path):
+    # regenerating one sequence with the README's settings must give the committed bytes; if
+    # this fails, the world changed: rerun the commands in data/synthetic/README.md
+    settings = co3d.read_json(SAMPLE / "generate_test.json")
+    cat = sorted(co3d.list_categories(SAMPLE))[0]
+    name = gen.write_sequence(tmp_path, cat, 0, settings["seed"], settings["frames"],
+                              settings["image_size"], settings["image_format"],
+                              settings["background"])  # fmt: skip
+    fresh, committed = tmp_path / cat / name, SAMPLE / cat / name
+    files = sorted(p.relative_to(committed) for p in committed.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(fresh) for p in fresh.rglob("*") if p.is_file())
+    digest = lambda p: hashlib.sha256(p.read_bytes()).hexdigest()
+    stale = [str(f) for f in files if digest(fresh / f) != digest(committed / f)]
+    assert not stale, f"data/synthetic/sample is stale ({len(stale)} files differ, e.g. {stale[0]})"
