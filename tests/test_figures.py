@@ -1,0 +1,387 @@
+import csv
+import json
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+from sparsepose_lite import cli  # noqa: E402
+from sparsepose_lite import figures as fg  # noqa: E402
+from sparsepose_lite.evaluate import CSV_COLUMNS  # noqa: E402
+
+METRICS = ("rra@10", "rra@15", "rra@30", "cc@0.1", "cc@0.2", "t@0.2")
+
+
+def _row(method, views, category, value, seconds):
+    r = {"method": method, "views": views, "category": category, "sequences": 1}
+    r.update({k: value for k in METRICS})
+    r.update(registered=1.0, seconds_per_sequence=seconds)
+    return r
+
+
+# hand-written: per (method, C) two categories whose mean is easy to compute by hand
+ROWS = [
+    _row("identity", 3, "a", 0.5, 1e-5),
+    _row("identity", 3, "b", 0.25, 1e-5),
+    _row("identity", 9, "a", 0.1, 1e-5),
+    _row("identity", 9, "b", 0.3, 1e-5),
+    _row("colmap", 3, "a", 0.0, 4.0),
+    _row("colmap", 3, "b", 0.2, 6.0),
+    _row("colmap", 9, "a", 0.4, 8.0),
+    _row("colmap", 9, "b", 0.6, 12.0),
+    _row("sparsepose", 3, "a", 0.8, 0.05),
+    _row("sparsepose", 3, "b", 0.6, 0.05),
+    _row("sparsepose", 9, "a", 0.9, 0.1),
+    _row("sparsepose", 9, "b", 0.7, 0.1),
+]
+EXPECTED = {  # percent, mean over categories
+    "identity": [37.5, 20.0],
+    "colmap": [10.0, 50.0],
+    "sparsepose": [70.0, 80.0],
+}
+
+
+def write_results(folder, rows=ROWS, data="unused"):
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "metrics.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    (folder / "evaluate.json").write_text(json.dumps({"data": str(data), "seed": 0}))
+    return folder
+
+
+def _lines(fig):
+    return {ln.get_label(): ln for ax in fig.axes for ln in ax.get_lines()}
+
+
+def test_accuracy_lines_equal_the_csv_means(tmp_path):
+    rows = fg.read_metrics_csv(write_results(tmp_path / "eval") / "metrics.csv")
+    fig = fg.plot_accuracy_vs_views(rows, ("rra@15", "t@0.2", "cc@0.2"))
+    assert len(fig.axes) == 3
+    for ax in fig.axes:
+        assert ax.get_xlabel() and ax.get_ylabel()
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        assert set(lines) == set(EXPECTED)
+        for m, ys in EXPECTED.items():
+            assert list(lines[m].get_xdata()) == [3, 9]
+            assert lines[m].get_ydata() == pytest.approx(ys)
+        assert lines["identity"].get_linestyle() == "--"  # floors dashed
+        assert lines["sparsepose"].get_linestyle() == "-"
+    plt.close(fig)
+
+
+def test_make_figures_writes_pngs_pdfs_and_an_index(tmp_path):
+    results = write_results(tmp_path / "eval")
+    out = tmp_path / "figs"
+    res = fg.make_figures(
+        results, out, only=["rot_trans", "rot_trans_10_30", "ablations", "timing"], progress=False
+    )
+    for name in ("rot_trans", "rot_trans_10_30", "ablations", "timing"):
+        png, pdf = out / f"{name}.png", out / f"{name}.pdf"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 2000
+        assert pdf.read_bytes()[:5] == b"%PDF-" and pdf.stat().st_size > 1000
+    index = (out / "README.md").read_text()
+    for name in ("rot_trans", "rot_trans_10_30", "ablations", "timing"):
+        assert f"**{name}**" in index and fg.CAPTIONS[name] in index
+    assert "lstm_steps**" not in index  # not asked for, not claimed
+    assert "ablations (partial)" in res["skipped"]  # none found: said so
+    assert (out / "timing.md").read_text().strip() == res["timing"]
+
+
+def test_same_data_same_bytes(tmp_path):
+    results = write_results(tmp_path / "eval")
+    fg.make_figures(results, tmp_path / "a", only=["rot_trans"], progress=False)
+    fg.make_figures(results, tmp_path / "b", only=["rot_trans"], progress=False)
+    for ext in ("png", "pdf"):
+        a = (tmp_path / "a" / f"rot_trans.{ext}").read_bytes()
+        assert a == (tmp_path / "b" / f"rot_trans.{ext}").read_bytes()
+
+
+def test_timing_table_ratio_to_ours():
+    C, table = fg.timing_rows(ROWS)
+    assert C == 9
+    by = {r["method"]: r for r in table}
+    assert by["colmap"]["seconds"] == pytest.approx(10.0)
+    assert by["colmap"]["ratio"] == pytest.approx(100.0)
+    assert by["sparsepose"]["ratio"] == pytest.approx(1.0)
+    md = fg.timing_markdown(C, table)
+    assert "| colmap | 10 | 100x |" in md
+    fig = fg.plot_timing(C, table)
+    bars = [p.get_width() for p in fig.axes[0].patches]
+    assert bars == pytest.approx([1e-5, 10.0, 0.1])
+    plt.close(fig)
+    # no C = 9 evaluated: the largest C
+    assert fg.timing_rows([r for r in ROWS if r["views"] == 3])[0] == 3
+
+
+def test_ablations_found_and_missing_are_listed(tmp_path):
+    abl = tmp_path / "ablations"
+    full = [_row("sparsepose", c, "a", v, 0.1) for c, v in ((3, 0.5), (9, 0.7))]
+    mlp = [_row("sparsepose", c, "a", v, 0.1) for c, v in ((3, 0.2), (9, 0.4))]
+    write_results(abl / "full", full)
+    write_results(abl / "mlp", mlp)
+    found, missing = fg.find_ablations(abl)
+    assert set(found) == {"full", "mlp"}
+    assert missing == [n for n in fg.ABLATIONS if n not in ("full", "mlp")]
+    fig = fg.plot_ablations(
+        found, missing, fg.read_metrics_csv(write_results(tmp_path / "e") / "metrics.csv")
+    )
+    lines = _lines(fig)
+    assert lines["full"].get_ydata() == pytest.approx([50.0, 70.0])
+    assert lines["mlp"].get_ydata() == pytest.approx([20.0, 40.0])
+    assert lines["identity"].get_linestyle() == "--"
+    text = " ".join(t.get_text() for t in fig.axes[0].texts)
+    for name in missing:
+        assert fg.ABLATIONS[name][0] in text
+    plt.close(fig)
+
+
+def _example(R_gt, t_gt, R, t, registered):
+    return {
+        "method": "m",
+        "views": len(registered),
+        "category": "a",
+        "sequence": "a_0",
+        "R": R.tolist(),
+        "t": t.tolist(),
+        "R_gt": R_gt.tolist(),
+        "t_gt": t_gt.tolist(),
+        "registered": registered,
+    }
+
+
+def _orbit(C):
+    from sparsepose_lite.cameras import look_at
+
+    a = torch.linspace(0, 5.0, C, dtype=torch.float64)
+    eye = torch.stack([2 * a.cos(), 2 * a.sin(), 0.5 + 0 * a], -1)
+    up = torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64).expand(C, 3)
+    return look_at(eye, torch.zeros(C, 3, dtype=torch.float64), up)
+
+
+def test_centres_of_a_similar_prediction_align_onto_the_ground_truth():
+    from sparsepose_lite.cameras import camera_centers
+    from sparsepose_lite.rotations import random_rotations
+
+    R_gt, t_gt = _orbit(5)
+    # the same cameras in another world frame: x' = s Q x + d, so R' = R Q^T, t' = s t - R' d
+    Q = random_rotations(1, generator=torch.Generator().manual_seed(0), dtype=torch.float64)[0]
+    s, d = 3.0, torch.tensor([1.0, -2.0, 0.5], dtype=torch.float64)
+    R = R_gt @ Q.T
+    t = s * t_gt - (R @ d[:, None])[..., 0]
+    gt, pred = fg.aligned_centers(_example(R_gt, t_gt, R, t, [True] * 5))
+    assert torch.allclose(gt, camera_centers(R_gt, t_gt))
+    assert torch.allclose(pred, gt, atol=1e-8)
+    # fewer than 3 registered: no alignment, a gray "failed" box in the figure
+    ex = _example(R_gt, t_gt, R, t, [True, True, False, False, False])
+    assert fg.aligned_centers(ex)[1] is None
+    fig = fg.plot_camera_centers([ex, {**_example(R_gt, t_gt, R, t, [True] * 5), "method": "n"}])
+    failed, ok = fig.axes
+    assert any("failed" in t.get_text() for t in failed.texts)
+    assert any(p.get_facecolor()[:3] == pytest.approx((0.6,) * 3) for p in failed.patches)
+    assert not any("failed" in t.get_text() for t in ok.texts)
+    plt.close(fig)
+
+
+def test_lstm_steps_curve_averages_categories_then_views():
+    recs = [
+        {"steps": 0, "views": 3, "category": "a", "rra@15": 0.0},
+        {"steps": 0, "views": 3, "category": "b", "rra@15": 1.0},
+        {"steps": 0, "views": 5, "category": "a", "rra@15": 1.0},
+        {"steps": 1, "views": 3, "category": "a", "rra@15": 1.0},
+        {"steps": 1, "views": 5, "category": "a", "rra@15": 0.0},
+    ]
+    assert fg.lstm_steps_curve(recs, "rra@15") == ([0, 1], [75.0, 50.0])
+
+
+# ----------------------------------------------------------------------------- with a model
+
+
+def tiny_config(**kw):
+    from sparsepose_lite.model import SparsePoseConfig
+
+    base = dict(
+        image_size=32,
+        cnn_channels=(8, 16, 16, 16),
+        feature_dim=8,
+        global_dim=16,
+        init_dim=16,
+        init_layers=1,
+        init_heads=2,
+        init_ff_dim=16,
+        init_mlp_hidden=16,
+        refine_steps=2,
+        n_points=8,
+        refine_dim=16,
+        refine_layers=1,
+        refine_heads=2,
+        refine_ff_dim=16,
+        lstm_dim=16,
+        pose_mlp_hidden=16,
+        update_init_scale=0.3,
+    )
+    base.update(kw)
+    return SparsePoseConfig(**base)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    from sparsepose_lite.data.generate import generate
+    from sparsepose_lite.model import SparsePose
+    from sparsepose_lite.model.inference import save_model
+    from sparsepose_lite.world import TEST_CATEGORIES
+
+    d = tmp_path_factory.mktemp("tiny")
+    generate(
+        d / "root",
+        "test",
+        sequences_per_category=1,
+        frames=12,
+        image_size=32,
+        seed=0,
+        categories=list(TEST_CATEGORIES[:2]),
+        workers=1,
+        progress=False,
+    )
+    torch.manual_seed(0)
+    save_model(SparsePose(tiny_config()), d / "model.pt")
+    return d
+
+
+def test_step_k_of_a_long_run_is_a_k_step_run(tiny):
+    from sparsepose_lite.model.inference import load_model, predict_poses
+
+    model = load_model(tiny / "model.pt")
+    images, K = torch.rand(4, 3, 32, 32, generator=torch.Generator().manual_seed(1)), None
+    K = torch.tensor([[30.0, 0, 15.5], [0, 30.0, 15.5], [0, 0, 1]])
+    short = predict_poses(model, images, K, return_steps=True, seed=3)
+    model.refiner.cfg = model.refiner.cfg.replace(refine_steps=5)
+    long = predict_poses(model, images, K, return_steps=True, seed=3)
+    assert long["R_steps"].shape[0] == 6
+    assert torch.allclose(long["R_steps"][:3], short["R_steps"], atol=1e-6)
+    assert torch.allclose(long["t_steps"][:3], short["t_steps"], atol=1e-6)
+    assert not torch.allclose(long["R_steps"][5], long["R_steps"][0])  # the steps do move
+
+
+def test_figure_poses_are_the_evaluations_poses(tiny, tmp_path):
+    """The re-run figures see exactly what evaluate gave the method: the poses that evaluate's
+    own call returned equal the LSTM-steps run at the trained T (and at 0: init), and the
+    camera-centre examples."""
+    from sparsepose_lite.baselines import base, register_method
+    from sparsepose_lite.baselines.learned import InitialEstimate, SparsePoseMethod
+
+    seen = {}
+
+    def probe(cls, name):
+        @register_method(name, needs_checkpoint=True, replace=True)
+        class Probe(cls):
+            def predict(self, problem):
+                res = super().predict(problem)
+                seen[name, problem.name] = res.R.clone().double()
+                return res
+
+        return Probe
+
+    probe(SparsePoseMethod, "sp-probe")
+    probe(InitialEstimate, "init-probe")
+    try:
+        from sparsepose_lite.evaluate import evaluate
+
+        evaluate(
+            tiny / "root",
+            ["sp-probe", "init-probe"],
+            [3, 4],
+            1,
+            tmp_path / "eval",
+            checkpoint=str(tiny / "model.pt"),
+            progress=False,
+        )
+        runs = list(
+            fg.lstm_steps_poses(tiny / "model.pt", tiny / "root", [3, 4], 1, 5, progress=False)
+        )
+        examples = fg.compute_pose_examples(
+            tiny / "root",
+            ["sp-probe"],
+            [3, 4],
+            2,
+            checkpoint=str(tiny / "model.pt"),
+            progress=False,
+        )
+    finally:
+        base._REGISTRY.pop("sp-probe", None)
+        base._REGISTRY.pop("init-probe", None)
+    assert len(runs) == 4 and len(examples) == 4  # 2 C x 2 categories
+    for C, seq, _, R_steps, _ in runs:
+        name = f"{seq.category}/{seq.sequence_name} C={C}"
+        assert R_steps.shape[0] == 6
+        assert torch.allclose(R_steps[2].double(), seen["sp-probe", name], atol=1e-5)
+        assert torch.allclose(R_steps[0].double(), seen["init-probe", name], atol=1e-5)
+        assert not torch.allclose(R_steps[2], R_steps[0], atol=1e-3)  # a test that can fail
+    for e in examples:
+        name = f"{e['category']}/{e['sequence']} C={e['views']}"
+        assert torch.allclose(
+            torch.tensor(e["R"], dtype=torch.float64), seen["sp-probe", name], atol=1e-6
+        )
+
+
+def test_lstm_steps_records(tiny):
+    recs = fg.lstm_steps_records(
+        tiny / "model.pt", tiny / "root", [3, 4], 1, (0, 1, 2, 5), progress=False
+    )
+    assert sorted({r["steps"] for r in recs}) == [0, 1, 2, 5]
+    assert len(recs) == 4 * 2 * 2  # steps x C x categories
+    assert all(0.0 <= r[k] <= 1.0 for r in recs for k in METRICS)
+
+
+def test_make_figures_reruns_then_reuses_its_caches(tiny, tmp_path):
+    from sparsepose_lite.evaluate import evaluate
+
+    results = tmp_path / "eval"
+    evaluate(
+        tiny / "root",
+        ["identity", "random", "sparsepose"],
+        [3, 4],
+        1,
+        results,
+        checkpoint=str(tiny / "model.pt"),
+        progress=False,
+    )
+    out = tmp_path / "figs"
+    res = fg.make_figures(
+        results,
+        out,
+        checkpoint=tiny / "model.pt",
+        pose_views=(3,),
+        pose_sequences=1,
+        steps=(0, 1, 2),
+        progress=False,
+    )
+    assert set(res["written"]) == set(fg.FIGURES)
+    poses = [json.loads(x) for x in (out / "poses.jsonl").read_text().splitlines()]
+    assert {p["method"] for p in poses} == {"identity", "sparsepose"}
+    steps = list(csv.DictReader(open(out / "lstm_steps.csv")))
+    assert {int(r["steps"]) for r in steps} == {0, 1, 2}
+    fig_lines = _lines(fg.plot_lstm_steps(fg._read_csv(out / "lstm_steps.csv")))
+    assert list(fig_lines["rra@15"].get_xdata()) == [0, 1, 2]
+    plt.close("all")
+    # a reader without data or checkpoint: the caches make the same figures
+    (results / "evaluate.json").write_text(json.dumps({"data": "/nonexistent", "seed": 0}))
+    before = (out / "poses.jsonl").read_bytes()
+    res2 = fg.make_figures(results, out, only=["camera_centers", "lstm_steps"], progress=False)
+    assert set(res2["written"]) == {"camera_centers", "lstm_steps"}
+    assert (out / "poses.jsonl").read_bytes() == before
+
+
+def test_cli_figures(tmp_path, capsys):
+    results = write_results(tmp_path / "eval")
+    assert cli.main(["figures", "--results", str(results), "--only", "rot_trans,timing"]) == 0
+    assert (results / "figures" / "rot_trans.png").is_file()
+    assert cli.main(["figures", "--results", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "metrics.csv" in err[0]
+    assert cli.main(["figures", "--results", str(results), "--only", "fig9"]) == 2
