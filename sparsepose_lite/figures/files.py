@@ -1,0 +1,71 @@
+"""Files of the figures: atomic writes, PNG + PDF output, and ``evaluate``'s ``metrics.csv``."""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+DPI = 100
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    _atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def save_figure(fig, out: Path, name: str) -> list[Path]:
+    """Write ``fig`` as ``out/name.png`` and ``out/name.pdf`` (atomically, dpi 100); close it."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        buf = io.BytesIO()
+        # no timestamps in the PDF, so that the same data gives the same bytes
+        meta = {"CreationDate": None} if ext == "pdf" else {"Software": None}
+        fig.savefig(buf, format=ext, dpi=DPI, bbox_inches="tight", metadata=meta)
+        path = out / f"{name}.{ext}"
+        _atomic_write_bytes(path, buf.getvalue())
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def read_metrics_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """The rows of an ``evaluate`` ``metrics.csv``; numbers as float (``views``, ``sequences``
+    as int)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no metrics.csv at {path} (run `sparsepose-lite evaluate` first)")
+    rows = []
+    with open(path, newline="", encoding="utf-8") as f:
+        for r in csv.DictReader(f):
+            row: dict[str, Any] = {}
+            for k, v in r.items():
+                if k in ("method", "category"):
+                    row[k] = v
+                elif k in ("views", "sequences"):
+                    row[k] = int(v)
+                else:
+                    row[k] = float(v)
+            rows.append(row)
+    if not rows:
+        raise ValueError(f"{path}: no rows")
+    return rows
