@@ -46,14 +46,22 @@ def model_checkpoint(model: SparsePose, **extra: Any) -> dict[str, Any]:
     }
 
 
-def save_model(model: SparsePose, path: str | os.PathLike, **extra: Any) -> None:
-    """Write :func:`model_checkpoint` to ``path`` atomically (temp file + ``os.replace``)."""
+def save_model(model: SparsePose, path: str | os.PathLike, half: bool = False, **extra: Any) -> None:
+    """Write :func:`model_checkpoint` to ``path`` atomically (temp file + ``os.replace``).
+
+    ``half=True`` stores the floating-point weights as float16 (half the file size, for a
+    checkpoint committed to the repository); :func:`load_model` casts them back to float32.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
     os.close(fd)
     try:
-        torch.save(model_checkpoint(model, **extra), tmp)
+        ckpt = model_checkpoint(model, **extra)
+        if half:
+            ckpt["state_dict"] = {k: v.half() if v.is_floating_point() else v
+                                  for k, v in ckpt["state_dict"].items()}
+        torch.save(ckpt, tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

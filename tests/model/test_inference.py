@@ -140,3 +140,23 @@ def test_bad_input_is_a_clear_error(model):
 
 def test_checkpoint_version_constant():
     assert CHECKPOINT_VERSION.startswith("sparsepose-lite-model/")
+
+
+def test_half_precision_checkpoint_round_trip(tmp_path):
+    from sparsepose_lite.model import SparsePose
+    from sparsepose_lite.model.inference import load_model, predict_poses, save_model
+
+    from .conftest import tiny_config
+
+    torch.manual_seed(0)
+    model = SparsePose(tiny_config()).eval()
+    full, half = tmp_path / "full.pt", tmp_path / "half.pt"
+    save_model(model, full)
+    save_model(model, half, half=True)
+    assert half.stat().st_size < 0.7 * full.stat().st_size
+    m2 = load_model(half)
+    assert all(p.dtype == torch.float32 for p in m2.parameters())
+    images = torch.rand(3, 3, 32, 32)
+    K = torch.tensor([[30.0, 0, 15.5], [0, 30.0, 15.5], [0, 0, 1]])
+    a, b = predict_poses(model, images, K), predict_poses(m2, images, K)
+    assert torch.allclose(a["R"], b["R"], atol=2e-2)
