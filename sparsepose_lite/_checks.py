@@ -43,7 +43,7 @@ def check_shape(x: torch.Tensor, name: str, trailing: tuple[int, ...], min_dims:
     shape = tuple(x.shape)
     n = len(trailing)
     ok = len(shape) >= n + min_dims and all(
-        e == -1 or s == e for s, e in zip(shape[len(shape) - n :], trailing)
+        e == -1 or s == e for s, e in zip(shape[len(shape) - n :], trailing, strict=False)
     )
     if not ok:
         dims = ["N"] * min_dims if min_dims else ["..."]
@@ -58,11 +58,13 @@ def check_finite(x: torch.Tensor, name: str) -> None:
         raise ValueError(f"{name}: contains {bad} non-finite value(s) (NaN or inf)")
 
 
-def check_same_leading(a: torch.Tensor, b: torch.Tensor, na: str, nb: str, trail_a: int, trail_b: int) -> None:
+def check_same_leading(
+    a: torch.Tensor, b: torch.Tensor, na: str, nb: str, trail_a: int, trail_b: int
+) -> None:
     """Raise ``ValueError`` unless the leading (batch) dims of ``a`` and ``b`` broadcast."""
     la, lb = a.shape[: a.dim() - trail_a], b.shape[: b.dim() - trail_b]
     # by hand: torch.broadcast_shapes imports sympy on first use (~1 s per process)
-    if any(x != y and 1 not in (x, y) for x, y in zip(reversed(la), reversed(lb))):
+    if any(x != y and 1 not in (x, y) for x, y in zip(reversed(la), reversed(lb), strict=False)):
         raise ValueError(
             f"{na} {tuple(a.shape)} and {nb} {tuple(b.shape)}: leading dimensions "
             f"{tuple(la)} and {tuple(lb)} do not broadcast"

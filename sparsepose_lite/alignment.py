@@ -54,7 +54,9 @@ def umeyama(
     else:
         w = torch.as_tensor(weights, device=src.device).to(src.dtype)
         if w.shape != src.shape[:-1]:
-            raise ValueError(f"weights: expected shape {tuple(src.shape[:-1])}, got {tuple(w.shape)}")
+            raise ValueError(
+                f"weights: expected shape {tuple(src.shape[:-1])}, got {tuple(w.shape)}"
+            )
     wsum = w.sum(-1, keepdim=True)
     if (wsum <= 0).any():
         raise ValueError("umeyama: every set needs at least one point with positive weight")
@@ -80,7 +82,9 @@ def umeyama(
     return s, R, t
 
 
-def apply_similarity(s: torch.Tensor, R: torch.Tensor, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+def apply_similarity(
+    s: torch.Tensor, R: torch.Tensor, t: torch.Tensor, x: torch.Tensor
+) -> torch.Tensor:
     """``s R x + t`` for points ``x (..., N, 3)``."""
     s = torch.as_tensor(s, dtype=x.dtype, device=x.device)
     return s[..., None, None] * (x @ R.transpose(-1, -2)) + t[..., None, :]

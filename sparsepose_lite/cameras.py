@@ -299,7 +299,9 @@ def canonicalize(
     p = principal_ray_intersection(R_c, t_c, mask=mask, degenerate=degenerate)  # in camera-0 frame
     dist = p.norm(dim=-1)
     if (dist < 1e-9).any():
-        raise ValueError("canonicalize: the principal-ray intersection is at camera 0; scale undefined")
+        raise ValueError(
+            "canonicalize: the principal-ray intersection is at camera 0; scale undefined"
+        )
     s = 1.0 / dist
     t_c = t_c * s[..., None, None]
     if mask is not None:  # padded cameras: identity, zero
@@ -355,7 +357,10 @@ def unproject(
 
 
 def intrinsics_matrix(
-    fx: torch.Tensor | float, fy: torch.Tensor | float, cx: torch.Tensor | float, cy: torch.Tensor | float
+    fx: torch.Tensor | float,
+    fy: torch.Tensor | float,
+    cx: torch.Tensor | float,
+    cy: torch.Tensor | float,
 ) -> torch.Tensor:
     """``K (..., 3, 3)`` from focal lengths and principal point in pixels."""
     fx, fy, cx, cy = torch.broadcast_tensors(*(as_tensor(v, "K entry") for v in (fx, fy, cx, cy)))
@@ -398,7 +403,9 @@ def crop_resize_intrinsics(
 # ----------------------------------------------------------------------------- conversions
 
 
-def _ndc_scale(image_size, intrinsics_format: str, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def _ndc_scale(
+    image_size, intrinsics_format: str, like: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Pixels per NDC unit along x and y, ``(..., 2)`` each: ``(scale_xy, half_wh)``."""
     size = as_tensor(image_size, "image_size", dtype=like.dtype).to(like.device)
     check_shape(size, "image_size", (2,))
@@ -536,7 +543,9 @@ def opencv_from_colmap(
     if params.shape[-1] == 3:
         params = torch.stack([params[..., 0], params[..., 0], params[..., 1], params[..., 2]], -1)
     check_shape(params, "params (fx, fy, cx, cy)", (4,))
-    K = intrinsics_matrix(params[..., 0], params[..., 1], params[..., 2] - 0.5, params[..., 3] - 0.5)
+    K = intrinsics_matrix(
+        params[..., 0], params[..., 1], params[..., 2] - 0.5, params[..., 3] - 0.5
+    )
     return K, quaternion_to_matrix(qvec), tvec.clone()
 
 

@@ -14,12 +14,30 @@ import sys
 # name -> (module, one-line help). Add a line here when a subcommand's module exists.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "info": ("sparsepose_lite.info", "print versions, conventions and what this install can do"),
-    "pretrain-encoder": ("sparsepose_lite.pretrain", "pretrain the CNN encoder on the synthetic world (the stand-in for DINO)"),
-    "train": ("sparsepose_lite.train", "train a SparsePose model (CPU by default; torchrun for GPUs)"),
-    "generate": ("sparsepose_lite.data.generate", "write synthetic-world sequences to disk in CO3D's format"),
-    "evaluate": ("sparsepose_lite.evaluate", "score pose methods on test sequences: metrics.csv, summary.json, tables"),
-    "figures": ("sparsepose_lite.figures", "every figure of the paper (PNG + PDF) from an evaluate folder"),
-    "reproduce": ("sparsepose_lite.reproduce", "generate, evaluate, plot and report in one command (--quick: 10 CPU minutes)"),
+    "pretrain-encoder": (
+        "sparsepose_lite.pretrain",
+        "pretrain the CNN encoder on the synthetic world (the stand-in for DINO)",
+    ),
+    "train": (
+        "sparsepose_lite.train",
+        "train a SparsePose model (CPU by default; torchrun for GPUs)",
+    ),
+    "generate": (
+        "sparsepose_lite.data.generate",
+        "write synthetic-world sequences to disk in CO3D's format",
+    ),
+    "evaluate": (
+        "sparsepose_lite.evaluate",
+        "score pose methods on test sequences: metrics.csv, summary.json, tables",
+    ),
+    "figures": (
+        "sparsepose_lite.figures",
+        "every figure of the paper (PNG + PDF) from an evaluate folder",
+    ),
+    "reproduce": (
+        "sparsepose_lite.reproduce",
+        "generate, evaluate, plot and report in one command (--quick: 10 CPU minutes)",
+    ),
 }
 
 
@@ -49,7 +67,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sparsepose-lite {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"sparsepose-lite {args.command}: interrupted; finished work is kept", file=sys.stderr)
+        print(
+            f"sparsepose-lite {args.command}: interrupted; finished work is kept", file=sys.stderr
+        )
         return 130
 
 

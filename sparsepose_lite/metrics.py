@@ -64,10 +64,17 @@ def _inputs(R_pred, t_pred, R_gt, t_gt, registered):
     t_gt = as_tensor(t_gt, "t_gt", dtype=torch.float64)
     R_pred = as_tensor(R_pred, "R_pred", dtype=torch.float64)
     t_pred = as_tensor(t_pred, "t_pred", dtype=torch.float64)
-    for x, n, tr in ((R_pred, "R_pred", (3, 3)), (R_gt, "R_gt", (3, 3)), (t_pred, "t_pred", (3,)), (t_gt, "t_gt", (3,))):
+    for x, n, tr in (
+        (R_pred, "R_pred", (3, 3)),
+        (R_gt, "R_gt", (3, 3)),
+        (t_pred, "t_pred", (3,)),
+        (t_gt, "t_gt", (3,)),
+    ):
         check_shape(x, n, tr)
         if x.dim() != len(tr) + 1:
-            raise ValueError(f"{n}: expected shape (C, {', '.join(map(str, tr))}) for one sequence, got {tuple(x.shape)}")
+            raise ValueError(
+                f"{n}: expected shape (C, {', '.join(map(str, tr))}) for one sequence, got {tuple(x.shape)}"
+            )
     C = R_gt.shape[0]
     for x, n in ((R_pred, "R_pred"), (t_pred, "t_pred"), (t_gt, "t_gt")):
         if x.shape[0] != C:
@@ -101,7 +108,9 @@ def pairwise_rotation_errors(R_pred, R_gt, registered=None) -> tuple[torch.Tenso
         the pair indices ``(C(C-1)/2, 2)``.
     """
     C = R_gt.shape[0]
-    R_pred, _, R_gt, _, registered = _inputs(R_pred, torch.zeros(C, 3), R_gt, torch.zeros(C, 3), registered)
+    R_pred, _, R_gt, _, registered = _inputs(
+        R_pred, torch.zeros(C, 3), R_gt, torch.zeros(C, 3), registered
+    )
     i, j = torch.triu_indices(C, C, offset=1)
     rel_pred = R_pred[i] @ R_pred[j].transpose(-1, -2)
     rel_gt = R_gt[i] @ R_gt[j].transpose(-1, -2)
@@ -211,4 +220,9 @@ def aggregate_metrics(
         for cat in sorted(counts)
     }
     mean = {k: sum(per_cat[c][k] for c in per_cat) / len(per_cat) for k in keys}
-    return {"per_category": per_cat, "mean": mean, "categories": len(per_cat), "sequences": sum(counts.values())}
+    return {
+        "per_category": per_cat,
+        "mean": mean,
+        "categories": len(per_cat),
+        "sequences": sum(counts.values()),
+    }

@@ -18,9 +18,14 @@ The pretext task here is *per-image scene geometry in the camera frame*:
 
 Two non-parallel directions known in two cameras' frames fix their relative rotation, so
 features that encode both make wide-baseline relative rotations a smooth function that
-``T_init`` and ``N_init`` can learn quickly. Both heads are linear on the global vector, so
+``T_init`` and ``N_init`` could learn quickly. Both heads are linear on the global vector, so
 the information must be present in it. (Real scenes have gravity and consistent lighting too;
 whether a DINO encoder exposes them as well is an open question this stand-in does not answer.)
+
+A second task (``dense_weight``) trains the *feature map* the refiner samples: InfoNCE over
+exact cross-view pixel correspondences, which the renderer's depth gives for free (thousands
+of labelled matches per image pair, against one pose label per sequence) -- view-invariant
+local features, as DINO's are. What each task bought is measured in ``docs/learnability.md``.
 
 ``sparsepose-lite pretrain-encoder --out encoder.pt --minutes 8`` trains it; the file holds the
 encoder's config fields and state dict and loads with ``weights_only=True``.
@@ -80,19 +85,35 @@ def _batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int) -> dict:
     parts: dict[str, list] = {k: [] for k in ("images", "up", "light", "depth", "K", "R", "t")}
     for _ in range(n_seq):
         cat = categories[int(rng.integers(len(categories)))]
-        seq = make_sequence(cat, int(rng.integers(2**31 - 1)), n_frames=100, image_size=cfg.image_size)
+        seq = make_sequence(
+            cat, int(rng.integers(2**31 - 1)), n_frames=100, image_size=cfg.image_size
+        )
         idx = rng.choice(100, size=cfg.views_per_sequence, replace=False)
         with torch.no_grad():
             r = seq.render(idx.tolist())
         ix = torch.as_tensor(idx)
-        v = assemble_views(r["rgb"].float(), r["mask"].float(), seq.orbit.K[ix], seq.orbit.R[ix],
-                           seq.orbit.t[ix], cfg.image_size, 0.1, 0.4)
+        v = assemble_views(
+            r["rgb"].float(),
+            r["mask"].float(),
+            seq.orbit.K[ix],
+            seq.orbit.R[ix],
+            seq.orbit.t[ix],
+            cfg.image_size,
+            0.1,
+            0.4,
+        )
         R = seq.orbit.R[ix].float()
         parts["images"].append(v["images"])
         parts["up"].append(R[:, :, 2])  # R @ e_z
         parts["light"].append(R @ seq.scene.light.float())
-        parts["depth"].append(torch.stack([_crop_nearest(d[0], b.long(), cfg.image_size)
-                                           for d, b in zip(r["depth"], v["boxes"])]))
+        parts["depth"].append(
+            torch.stack(
+                [
+                    _crop_nearest(d[0], b.long(), cfg.image_size)
+                    for d, b in zip(r["depth"], v["boxes"], strict=False)
+                ]
+            )
+        )
         parts["K"].append(v["K"])
         parts["R"].append(v["R"])
         parts["t"].append(v["t"])
@@ -143,8 +164,9 @@ def sample_at(fmap, uv, size: int):
     return F.grid_sample(fmap, grid[:, None], align_corners=False)[:, :, 0]
 
 
-def dense_correspondence_loss(fmap, batch, views: int, n_samples: int, temperature: float,
-                              generator=None):
+def dense_correspondence_loss(
+    fmap, batch, views: int, n_samples: int, temperature: float, generator=None
+):
     """InfoNCE on the exact correspondences of :func:`correspondences`.
 
     Each sampled feature of view i must pick its own match (cosine similarity / temperature)
@@ -191,15 +213,21 @@ def build_pretrain_model(cfg: PretrainConfig):
 
     mcfg = get_preset(cfg.model_preset).replace(image_size=cfg.image_size, freeze_encoder=False)
     if mcfg.encoder != "cnn":
-        raise ValueError(f"pretraining is for the CNN encoder; preset {cfg.model_preset!r} "
-                         f"uses {mcfg.encoder!r}")
+        raise ValueError(
+            f"pretraining is for the CNN encoder; preset {cfg.model_preset!r} uses {mcfg.encoder!r}"
+        )
     encoder = build_encoder(mcfg)
     head = torch.nn.Linear(encoder.global_dim, 6)
     return mcfg, encoder, head
 
 
-def pretrain_encoder(cfg: PretrainConfig, out: str | Path, max_minutes: float | None = None,
-                     progress: bool = True, log=print) -> dict[str, Any]:
+def pretrain_encoder(
+    cfg: PretrainConfig,
+    out: str | Path,
+    max_minutes: float | None = None,
+    progress: bool = True,
+    log=print,
+) -> dict[str, Any]:
     """Pretrain and save the encoder; returns held-out median angle errors (degrees).
 
     The geometry task trains the global vector; the correspondence task (``dense_weight``)
@@ -214,8 +242,9 @@ def pretrain_encoder(cfg: PretrainConfig, out: str | Path, max_minutes: float | 
     mcfg, encoder, head = build_pretrain_model(cfg)
     params = list(encoder.parameters()) + list(head.parameters())
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=cfg.steps,
-                                                pct_start=0.05)
+    sched = torch.optim.lr_scheduler.OneCycleLR(
+        opt, max_lr=cfg.lr, total_steps=cfg.steps, pct_start=0.05
+    )
     val = _batch(999_999, list(TEST_CATEGORIES), cfg, cfg.eval_sequences)
     history = []
     t_start = time.perf_counter()
@@ -226,17 +255,29 @@ def pretrain_encoder(cfg: PretrainConfig, out: str | Path, max_minutes: float | 
         with torch.no_grad():
             fmap, g = encoder(val["images"])
             p = head(g)
-            _, top1 = dense_correspondence_loss(fmap, val, cfg.views_per_sequence, 64,
-                                                cfg.temperature, torch.Generator().manual_seed(0))
+            _, top1 = dense_correspondence_loss(
+                fmap,
+                val,
+                cfg.views_per_sequence,
+                64,
+                cfg.temperature,
+                torch.Generator().manual_seed(0),
+            )
         encoder.train()
         e_up = _angles_deg(p[:, :3], val["up"]).median().item()
         e_light = _angles_deg(p[:, 3:], val["light"]).median().item()
-        row = {"step": step, "minutes": round((time.perf_counter() - t_start) / 60, 2),
-               "up_median_deg": round(e_up, 2), "light_median_deg": round(e_light, 2),
-               "match_top1": round(top1, 4)}
+        row = {
+            "step": step,
+            "minutes": round((time.perf_counter() - t_start) / 60, 2),
+            "up_median_deg": round(e_up, 2),
+            "light_median_deg": round(e_light, 2),
+            "match_top1": round(top1, 4),
+        }
         history.append(row)
-        log(f"step {step}: held-out median error up {e_up:.1f} deg, light {e_light:.1f} deg, "
-            f"correspondence top-1 {100 * top1:.1f}% (of 64)")
+        log(
+            f"step {step}: held-out median error up {e_up:.1f} deg, light {e_light:.1f} deg, "
+            f"correspondence top-1 {100 * top1:.1f}% (of 64)"
+        )
         return row
 
     gen = torch.Generator().manual_seed(cfg.seed)
@@ -244,17 +285,22 @@ def pretrain_encoder(cfg: PretrainConfig, out: str | Path, max_minutes: float | 
     bar = tqdm(range(cfg.steps), desc="pretrain encoder", disable=not progress, dynamic_ncols=True)
     step = 0
     for step in bar:
-        b = _batch(cfg.seed * 1_000_003 + step, list(TRAIN_CATEGORIES), cfg, cfg.sequences_per_batch)
+        b = _batch(
+            cfg.seed * 1_000_003 + step, list(TRAIN_CATEGORIES), cfg, cfg.sequences_per_batch
+        )
         fmap, g = encoder(b["images"])
         loss = fmap.new_zeros(())
         if cfg.geometry_weight > 0:
             p = head(g)
             cos = torch.nn.functional.cosine_similarity
-            loss = loss + cfg.geometry_weight * ((1 - cos(p[:, :3], b["up"], dim=-1)).mean()
-                                                 + (1 - cos(p[:, 3:], b["light"], dim=-1)).mean())
+            loss = loss + cfg.geometry_weight * (
+                (1 - cos(p[:, :3], b["up"], dim=-1)).mean()
+                + (1 - cos(p[:, 3:], b["light"], dim=-1)).mean()
+            )
         if cfg.dense_weight > 0:
-            dl, _ = dense_correspondence_loss(fmap, b, cfg.views_per_sequence, cfg.dense_samples,
-                                              cfg.temperature, gen)
+            dl, _ = dense_correspondence_loss(
+                fmap, b, cfg.views_per_sequence, cfg.dense_samples, cfg.temperature, gen
+            )
             loss = loss + cfg.dense_weight * dl
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -267,9 +313,15 @@ def pretrain_encoder(cfg: PretrainConfig, out: str | Path, max_minutes: float | 
             break
     bar.close()
     final = evaluate(step + 1)
-    state = {"version": ENCODER_VERSION, "config": mcfg.to_dict(), "pretrain": json.dumps(asdict(cfg)),
-             "encoder": encoder.state_dict(), "head": head.state_dict(),
-             "history": json.dumps(history), "minutes": final["minutes"]}
+    state = {
+        "version": ENCODER_VERSION,
+        "config": mcfg.to_dict(),
+        "pretrain": json.dumps(asdict(cfg)),
+        "encoder": encoder.state_dict(),
+        "head": head.state_dict(),
+        "history": json.dumps(history),
+        "minutes": final["minutes"],
+    }
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
@@ -288,19 +340,34 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--minutes", type=float, help="stop after this much time")
     p.add_argument("--image-size", type=int, default=PretrainConfig.image_size)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--geometry-weight", type=float, default=PretrainConfig.geometry_weight,
-                   help="weight of the up/light direction task (0 = off)")
-    p.add_argument("--dense-weight", type=float, default=PretrainConfig.dense_weight,
-                   help="weight of the dense correspondence task (0 = off)")
+    p.add_argument(
+        "--geometry-weight",
+        type=float,
+        default=PretrainConfig.geometry_weight,
+        help="weight of the up/light direction task (0 = off)",
+    )
+    p.add_argument(
+        "--dense-weight",
+        type=float,
+        default=PretrainConfig.dense_weight,
+        help="weight of the dense correspondence task (0 = off)",
+    )
     p.add_argument("--no-progress", action="store_true")
 
 
 def main(args: argparse.Namespace) -> int:
-    cfg = PretrainConfig(model_preset=args.preset, steps=args.steps, image_size=args.image_size,
-                         seed=args.seed, geometry_weight=args.geometry_weight,
-                         dense_weight=args.dense_weight)
+    cfg = PretrainConfig(
+        model_preset=args.preset,
+        steps=args.steps,
+        image_size=args.image_size,
+        seed=args.seed,
+        geometry_weight=args.geometry_weight,
+        dense_weight=args.dense_weight,
+    )
     r = pretrain_encoder(cfg, args.out, max_minutes=args.minutes, progress=not args.no_progress)
-    print(f"wrote {args.out}: held-out median error up {r['up_median_deg']:.1f} deg, "
-          f"light {r['light_median_deg']:.1f} deg, correspondence top-1 "
-          f"{100 * r['match_top1']:.1f}% after {r['minutes']:.1f} min")
+    print(
+        f"wrote {args.out}: held-out median error up {r['up_median_deg']:.1f} deg, "
+        f"light {r['light_median_deg']:.1f} deg, correspondence top-1 "
+        f"{100 * r['match_top1']:.1f}% after {r['minutes']:.1f} min"
+    )
     return 0

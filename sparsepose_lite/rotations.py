@@ -17,7 +17,6 @@ tensor([0.7071, 0.0000, 0.0000, 0.7071])
 
 from __future__ import annotations
 
-
 import kornia.geometry.conversions as kgc
 import torch
 
@@ -189,7 +188,11 @@ def geodesic_angle(R1: torch.Tensor, R2: torch.Tensor) -> torch.Tensor:
     Rr = R1 @ R2.transpose(-1, -2)
     cos = (Rr[..., 0, 0] + Rr[..., 1, 1] + Rr[..., 2, 2] - 1.0) / 2.0
     skew = torch.stack(
-        [Rr[..., 2, 1] - Rr[..., 1, 2], Rr[..., 0, 2] - Rr[..., 2, 0], Rr[..., 1, 0] - Rr[..., 0, 1]],
+        [
+            Rr[..., 2, 1] - Rr[..., 1, 2],
+            Rr[..., 0, 2] - Rr[..., 2, 0],
+            Rr[..., 1, 0] - Rr[..., 0, 1],
+        ],
         dim=-1,
     )
     # sqrt(sum + tiny) keeps the gradient finite at exactly zero angle
@@ -223,5 +226,3 @@ def is_rotation_matrix(R: torch.Tensor, atol: float = 1e-5) -> torch.Tensor:
     eye = torch.eye(3, dtype=R.dtype, device=R.device)
     ortho = (R.transpose(-1, -2) @ R - eye).abs().amax(dim=(-1, -2)) <= atol
     return ortho & ((torch.linalg.det(R) - 1).abs() <= atol * 10)
-
-

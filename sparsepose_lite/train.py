@@ -110,13 +110,37 @@ class RunConfig:
 
 # Presets: `quick` is the 10-minute laptop run; `cpu` a longer CPU run; `paper` the paper's table.
 RUN_PRESETS: dict[str, RunConfig] = {
-    "quick": RunConfig(model_preset="quick", steps=1200, batch_size=8, lr=3e-4, lr_decay_step=1000,
-                       curriculum=((0, 15), (400, 40), (800, 0)), eval_every=200),
-    "cpu": RunConfig(model_preset="cpu", steps=6000, batch_size=8, lr=3e-4, lr_decay_step=5000,
-                     curriculum=((0, 15), (1500, 40), (3000, 0)), eval_every=500),
-    "paper": RunConfig(model_preset="paper", steps=500_000, batch_size=1, lr=1e-4,
-                       lr_decay_step=250_000, grad_clip=0.0, image_size=224, eval_every=10_000,
-                       checkpoint_every=5_000, eval_sequences=100, eval_views=(3, 4, 5, 6, 7, 8, 9)),
+    "quick": RunConfig(
+        model_preset="quick",
+        steps=1200,
+        batch_size=8,
+        lr=3e-4,
+        lr_decay_step=1000,
+        curriculum=((0, 15), (400, 40), (800, 0)),
+        eval_every=200,
+    ),
+    "cpu": RunConfig(
+        model_preset="cpu",
+        steps=6000,
+        batch_size=8,
+        lr=3e-4,
+        lr_decay_step=5000,
+        curriculum=((0, 15), (1500, 40), (3000, 0)),
+        eval_every=500,
+    ),
+    "paper": RunConfig(
+        model_preset="paper",
+        steps=500_000,
+        batch_size=1,
+        lr=1e-4,
+        lr_decay_step=250_000,
+        grad_clip=0.0,
+        image_size=224,
+        eval_every=10_000,
+        checkpoint_every=5_000,
+        eval_sequences=100,
+        eval_views=(3, 4, 5, 6, 7, 8, 9),
+    ),
 }
 
 
@@ -187,10 +211,13 @@ def _rng_state() -> dict[str, Any]:
     import numpy as np
     import torch
 
-    state = {"torch": torch.get_rng_state(), "python": list(random.getstate()[1]),
-             "python_pos": random.getstate()[2],
-             "numpy": torch.from_numpy(np.random.get_state()[1].astype(np.int64)),
-             "numpy_pos": int(np.random.get_state()[2])}
+    state = {
+        "torch": torch.get_rng_state(),
+        "python": list(random.getstate()[1]),
+        "python_pos": random.getstate()[2],
+        "numpy": torch.from_numpy(np.random.get_state()[1].astype(np.int64)),
+        "numpy_pos": int(np.random.get_state()[2]),
+    }
     if torch.cuda.is_available():
         state["cuda"] = torch.cuda.get_rng_state_all()
     return state
@@ -202,7 +229,9 @@ def _set_rng_state(state: dict[str, Any]) -> None:
 
     torch.set_rng_state(state["torch"])
     random.setstate((3, tuple(int(x) for x in state["python"]), state["python_pos"]))
-    np.random.set_state(("MT19937", state["numpy"].numpy().astype(np.uint32), state["numpy_pos"], 0, 0.0))
+    np.random.set_state(
+        ("MT19937", state["numpy"].numpy().astype(np.uint32), state["numpy_pos"], 0, 0.0)
+    )
     if "cuda" in state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(state["cuda"])
 
@@ -210,8 +239,15 @@ def _set_rng_state(state: dict[str, Any]) -> None:
 # ----------------------------------------------------------------------------- evaluation
 
 
-def evaluate_model(model, cfg: RunConfig, device, views=None, sequences=None, split="test",
-                   frame_window: int | None = None) -> dict[str, float]:
+def evaluate_model(
+    model,
+    cfg: RunConfig,
+    device,
+    views=None,
+    sequences=None,
+    split="test",
+    frame_window: int | None = None,
+) -> dict[str, float]:
     """Held-out metrics of ``model`` on the world's test categories (uniform protocol).
 
     For each C in ``views`` and each category, ``sequences`` sequences; metrics per sequence by
@@ -235,12 +271,19 @@ def evaluate_model(model, cfg: RunConfig, device, views=None, sequences=None, sp
         from .world import TEST_CATEGORIES, TRAIN_CATEGORIES
 
         n = sequences * len(TEST_CATEGORIES if split == "test" else TRAIN_CATEGORIES)
-        ds = OnTheFlyDataset(split=split, num_views=C, image_size=cfg.image_size, length=n,
-                             n_frames=cfg.n_frames, mode="eval", seed=10_000 + C,
-                             frame_window=frame_window,
-                             # RelPose's uniform protocol spans the whole orbit; inside a window
-                             # the views are a fixed-seed random subset
-                             protocol="random" if frame_window else "uniform")
+        ds = OnTheFlyDataset(
+            split=split,
+            num_views=C,
+            image_size=cfg.image_size,
+            length=n,
+            n_frames=cfg.n_frames,
+            mode="eval",
+            seed=10_000 + C,
+            frame_window=frame_window,
+            # RelPose's uniform protocol spans the whole orbit; inside a window
+            # the views are a fixed-seed random subset
+            protocol="random" if frame_window else "uniform",
+        )
         records = {"final": [], "init": []}
         gen = torch.Generator(device="cpu").manual_seed(1234 + C)
         for start in range(0, n, 8):
@@ -249,10 +292,16 @@ def evaluate_model(model, cfg: RunConfig, device, views=None, sequences=None, sp
             with torch.no_grad():
                 out = model(mb["images"], mb["K"], mb["mask"], generator=gen)
             for b in range(len(batch["category"])):
-                for name, (R, t) in (("final", (out["R"], out["t"])),
-                                     ("init", (out["R_init"], out["t_init"]))):
-                    m = camera_metrics(R[b].double().cpu(), t[b].double().cpu(),
-                                       mb["R"][b].double().cpu(), mb["t"][b].double().cpu())
+                for name, (R, t) in (
+                    ("final", (out["R"], out["t"])),
+                    ("init", (out["R_init"], out["t_init"])),
+                ):
+                    m = camera_metrics(
+                        R[b].double().cpu(),
+                        t[b].double().cpu(),
+                        mb["R"][b].double().cpu(),
+                        mb["t"][b].double().cpu(),
+                    )
                     records[name].append({"category": batch["category"][b], **m})
         for name, recs in records.items():
             agg = aggregate_metrics(recs)["mean"]
@@ -278,11 +327,21 @@ def plot_learning_curve(metrics_csv: Path, out_png: Path) -> None:
         return
     minutes = [float(r["train_seconds"]) / 60 for r in rows]
     fig, ax = plt.subplots(figsize=(5, 3.2), dpi=100)
-    for key, label in (("rra@15", "RRA@15 refined"), ("init_rra@15", "RRA@15 initial estimate"),
-                       ("cc@0.2", "CC@0.2"), ("win_rra@15", "RRA@15 on the curriculum's window")):
+    for key, label in (
+        ("rra@15", "RRA@15 refined"),
+        ("init_rra@15", "RRA@15 initial estimate"),
+        ("cc@0.2", "CC@0.2"),
+        ("win_rra@15", "RRA@15 on the curriculum's window"),
+    ):
         if key in rows[0]:
-            ax.plot(minutes, [100 * float(r[key]) for r in rows], marker="o", ms=3, label=label,
-                    ls=":" if key.startswith("win_") else "-")
+            ax.plot(
+                minutes,
+                [100 * float(r[key]) for r in rows],
+                marker="o",
+                ms=3,
+                label=label,
+                ls=":" if key.startswith("win_") else "-",
+            )
     ax.set_xlabel("training time (minutes)")
     ax.set_ylabel("held-out accuracy (%)")
     ax.set_ylim(0, 100)
@@ -310,8 +369,14 @@ def _dist_info() -> tuple[int, int, int]:
     return world, rank, local
 
 
-def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool = False,
-          max_minutes: float | None = None, progress: bool = True) -> dict[str, Any]:
+def train(
+    cfg: RunConfig,
+    out_dir: str | Path,
+    device: str = "cpu",
+    resume: bool = False,
+    max_minutes: float | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
     """Train a SparsePose model as ``cfg`` says; files go to ``out_dir`` (see module doc).
 
     Args:
@@ -354,23 +419,28 @@ def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool
 
     ckpt_path = out / "checkpoint.pt"
     start_step, train_seconds = 0, 0.0
-    model_cfg = get_preset(cfg.model_preset).replace(image_size=cfg.image_size, **cfg.model_overrides)
+    model_cfg = get_preset(cfg.model_preset).replace(
+        image_size=cfg.image_size, **cfg.model_overrides
+    )
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     random.seed(cfg.seed)
     model = SparsePose(model_cfg).to(dev)
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=cfg.lr)
-    sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_decay_step,
-                                            gamma=1.0 / cfg.lr_decay_factor)
+    sched = torch.optim.lr_scheduler.StepLR(
+        opt, step_size=cfg.lr_decay_step, gamma=1.0 / cfg.lr_decay_factor
+    )
     if resume:
         if not ckpt_path.exists():
             raise FileNotFoundError(f"--resume: no checkpoint at {ckpt_path}")
         state = torch.load(ckpt_path, map_location=dev, weights_only=True)
         saved = RunConfig.from_dict(json.loads(state["run_config"]))
         if saved != cfg:
-            raise ValueError(f"--resume: {ckpt_path} was trained with another config; "
-                             "use the same preset and options, or a new --out")
+            raise ValueError(
+                f"--resume: {ckpt_path} was trained with another config; "
+                "use the same preset and options, or a new --out"
+            )
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
@@ -378,43 +448,77 @@ def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool
         _set_rng_state(state["rng"])
     elif is_main:
         if ckpt_path.exists():
-            raise ValueError(f"{out} already holds a run; pass --resume to continue it or "
-                             "choose another --out")
+            raise ValueError(
+                f"{out} already holds a run; pass --resume to continue it or choose another --out"
+            )
         atomic_write_text(out / "config.json", json.dumps(cfg.to_dict(), indent=2))
 
     # the refiner's sample points come from a generator of the run's own, saved in checkpoints
     point_gen = torch.Generator(device=dev).manual_seed(cfg.seed * 1000 + 17 + rank)
     if resume:
-        point_gen.set_state(state["point_generator"].cpu() if dev.type == "cpu" else state["point_generator"])
+        point_gen.set_state(
+            state["point_generator"].cpu() if dev.type == "cpu" else state["point_generator"]
+        )
     net = model
     if distributed:
         net = torch.nn.parallel.DistributedDataParallel(
-            model, device_ids=[local_rank] if dev.type == "cuda" else None)
+            model, device_ids=[local_rank] if dev.type == "cuda" else None
+        )
 
     def make_dataset(window):
         if cfg.data == "on-the-fly":
-            return OnTheFlyDataset(split="train", num_views=cfg.views, image_size=cfg.image_size,
-                                   length=cfg.train_length, n_frames=cfg.n_frames, mode="train",
-                                   seed=cfg.seed * 1000 + rank, frame_window=window)
-        return CO3DDataset(cfg.data, num_views=cfg.views, image_size=cfg.image_size, mode="train",
-                           seed=cfg.seed * 1000 + rank, frame_window=window)
+            return OnTheFlyDataset(
+                split="train",
+                num_views=cfg.views,
+                image_size=cfg.image_size,
+                length=cfg.train_length,
+                n_frames=cfg.n_frames,
+                mode="train",
+                seed=cfg.seed * 1000 + rank,
+                frame_window=window,
+            )
+        return CO3DDataset(
+            cfg.data,
+            num_views=cfg.views,
+            image_size=cfg.image_size,
+            mode="train",
+            seed=cfg.seed * 1000 + rank,
+            frame_window=window,
+        )
 
     def save(step: int, seconds: float) -> None:
         if not is_main:
             return
-        state = {"version": CHECKPOINT_VERSION, "run_config": json.dumps(cfg.to_dict()),
-                 "config": model_cfg.to_dict(), "model": model.state_dict(),
-                 "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "step": step,
-                 "train_seconds": seconds, "rng": _rng_state(),
-                 "point_generator": point_gen.get_state()}
+        state = {
+            "version": CHECKPOINT_VERSION,
+            "run_config": json.dumps(cfg.to_dict()),
+            "config": model_cfg.to_dict(),
+            "model": model.state_dict(),
+            "optimizer": opt.state_dict(),
+            "scheduler": sched.state_dict(),
+            "step": step,
+            "train_seconds": seconds,
+            "rng": _rng_state(),
+            "point_generator": point_gen.get_state(),
+        }
         atomic_torch_save(state, ckpt_path)
-        save_model(model, out / "model.pt", step=step, train_seconds=seconds,
-                   run_config=json.dumps(cfg.to_dict()))
+        save_model(
+            model,
+            out / "model.pt",
+            step=step,
+            train_seconds=seconds,
+            run_config=json.dumps(cfg.to_dict()),
+        )
 
     step = start_step
     last_eval: dict[str, float] = {}
-    bar = tqdm(total=cfg.steps, initial=step, disable=not (progress and is_main),
-               desc="train", dynamic_ncols=True)
+    bar = tqdm(
+        total=cfg.steps,
+        initial=step,
+        disable=not (progress and is_main),
+        desc="train",
+        dynamic_ncols=True,
+    )
     wall0 = time.perf_counter()
     deadline = None if max_minutes is None else wall0 + 60 * max_minutes
     steps_per_epoch = max(1, cfg.train_length // cfg.batch_size)
@@ -427,22 +531,32 @@ def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool
             # batches as an uninterrupted one
             epoch, offset = divmod(step, steps_per_epoch)
             ds.set_epoch(epoch)
-            perm = torch.randperm(len(ds), generator=torch.Generator().manual_seed(
-                cfg.seed * 7919 + epoch * 31 + rank))[: steps_per_epoch * cfg.batch_size]
+            perm = torch.randperm(
+                len(ds),
+                generator=torch.Generator().manual_seed(cfg.seed * 7919 + epoch * 31 + rank),
+            )[: steps_per_epoch * cfg.batch_size]
             loader = torch.utils.data.DataLoader(
-                ds, batch_size=cfg.batch_size, sampler=perm[offset * cfg.batch_size:].tolist(),
-                collate_fn=collate, num_workers=cfg.num_workers, drop_last=True,
-                worker_init_fn=_worker_init)
+                ds,
+                batch_size=cfg.batch_size,
+                sampler=perm[offset * cfg.batch_size :].tolist(),
+                collate_fn=collate,
+                num_workers=cfg.num_workers,
+                drop_last=True,
+                worker_init_fn=_worker_init,
+            )
             for sample in loader:
                 t0 = time.perf_counter()
                 batch = to_model_batch(sample, dev)
                 outp = net(batch["images"], batch["K"], batch["mask"], generator=point_gen)
                 loss, logs = model.loss_fn(outp, batch)
                 if not torch.isfinite(loss):
-                    names = ", ".join(f"{c}/{s}" for c, s in zip(sample["category"], sample["sequence_name"]))
+                    names = ", ".join(
+                        f"{c}/{s}" for c, s in zip(sample["category"], sample["sequence_name"], strict=False)
+                    )
                     raise NonFiniteLossError(
                         f"non-finite loss ({float(loss)}) at step {step + 1} on the batch [{names}]; "
-                        f"the last good checkpoint ({ckpt_path}) is kept")
+                        f"the last good checkpoint ({ckpt_path}) is kept"
+                    )
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if cfg.grad_clip > 0:
@@ -453,9 +567,13 @@ def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool
                 train_seconds += time.perf_counter() - t0
                 bar.update(1)
                 if is_main and (step % cfg.log_every == 0 or step == 1):
-                    row = {"step": step, "train_seconds": round(train_seconds, 2),
-                           "loss": float(loss.detach()), "lr": sched.get_last_lr()[0],
-                           "frame_window": window or 0}
+                    row = {
+                        "step": step,
+                        "train_seconds": round(train_seconds, 2),
+                        "loss": float(loss.detach()),
+                        "lr": sched.get_last_lr()[0],
+                        "frame_window": window or 0,
+                    }
                     row.update({k: float(v) for k, v in logs.items()})
                     append_csv(out / "train_log.csv", row)
                     bar.set_postfix(loss=f"{float(loss.detach()):.3f}")
@@ -464,18 +582,26 @@ def train(cfg: RunConfig, out_dir: str | Path, device: str = "cpu", resume: bool
                     last_eval = evaluate_model(model, cfg, dev)
                     # also score the curriculum's current baselines (NaN: whole orbit already)
                     win = evaluate_model(model, cfg, dev, frame_window=window) if window else {}
-                    last_eval.update({f"win_{k}": win.get(k, float("nan"))
-                                      for k in ("rra@15", "init_rra@15")})
-                    row = {"step": step, "train_seconds": round(train_seconds, 2),
-                           **{k: round(v, 4) for k, v in last_eval.items()}}
+                    last_eval.update(
+                        {f"win_{k}": win.get(k, float("nan")) for k in ("rra@15", "init_rra@15")}
+                    )
+                    row = {
+                        "step": step,
+                        "train_seconds": round(train_seconds, 2),
+                        **{k: round(v, 4) for k, v in last_eval.items()},
+                    }
                     append_csv(out / "metrics.csv", row)
                     plot_learning_curve(out / "metrics.csv", out / "learning_curve.png")
-                    msg = (f"step {step}: held-out RRA@15 {100 * last_eval['rra@15']:.1f}% "
-                           f"(init {100 * last_eval['init_rra@15']:.1f}%), "
-                           f"CC@0.2 {100 * last_eval['cc@0.2']:.1f}%")
+                    msg = (
+                        f"step {step}: held-out RRA@15 {100 * last_eval['rra@15']:.1f}% "
+                        f"(init {100 * last_eval['init_rra@15']:.1f}%), "
+                        f"CC@0.2 {100 * last_eval['cc@0.2']:.1f}%"
+                    )
                     if window:
-                        msg += (f"; on the {window}-frame window RRA@15 "
-                                f"{100 * last_eval['win_rra@15']:.1f}%")
+                        msg += (
+                            f"; on the {window}-frame window RRA@15 "
+                            f"{100 * last_eval['win_rra@15']:.1f}%"
+                        )
                     bar.write(msg + f" [eval {time.perf_counter() - t_eval:.0f}s]")
                 if step % cfg.checkpoint_every == 0 or step == cfg.steps:
                     save(step, train_seconds)
@@ -510,11 +636,20 @@ def _worker_init(worker_id: int) -> None:
 
 def configure_parser(p: argparse.ArgumentParser) -> None:
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--data", help="a CO3D-format root (this world's `generate` output or real CO3D)")
-    src.add_argument("--on-the-fly", action="store_true",
-                     help="render training data from the synthetic world in memory (default)")
-    p.add_argument("--preset", default="quick", choices=sorted(RUN_PRESETS),
-                   help="quick: ~10 CPU minutes; cpu: a longer CPU run; paper: the paper's table")
+    src.add_argument(
+        "--data", help="a CO3D-format root (this world's `generate` output or real CO3D)"
+    )
+    src.add_argument(
+        "--on-the-fly",
+        action="store_true",
+        help="render training data from the synthetic world in memory (default)",
+    )
+    p.add_argument(
+        "--preset",
+        default="quick",
+        choices=sorted(RUN_PRESETS),
+        help="quick: ~10 CPU minutes; cpu: a longer CPU run; paper: the paper's table",
+    )
     p.add_argument("--out", required=True, help="run folder (checkpoints, metrics, plots)")
     p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
@@ -522,16 +657,30 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch-size", type=int, help="sequences per step (per process)")
     p.add_argument("--lr", type=float)
     p.add_argument("--seed", type=int)
-    p.add_argument("--curriculum", metavar="STEP:WINDOW,...",
-                   help="frame windows by step, e.g. '0:15,1000:40,2000:0' (0 = whole orbit); "
-                        "'none' trains on the whole orbit from the start (the paper)")
+    p.add_argument(
+        "--curriculum",
+        metavar="STEP:WINDOW,...",
+        help="frame windows by step, e.g. '0:15,1000:40,2000:0' (0 = whole orbit); "
+        "'none' trains on the whole orbit from the start (the paper)",
+    )
     p.add_argument("--views", metavar="LO-HI", help="range of C per sequence, e.g. 3-9")
-    p.add_argument("--encoder", metavar="PATH",
-                   help="start from this pretrained encoder file (sparsepose-lite pretrain-encoder), frozen")
-    p.add_argument("--max-minutes", type=float,
-                   help="stop after this many minutes with a checkpoint (continue with --resume)")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override a model config field, e.g. --set n_points=64 (repeatable)")
+    p.add_argument(
+        "--encoder",
+        metavar="PATH",
+        help="start from this pretrained encoder file (sparsepose-lite pretrain-encoder), frozen",
+    )
+    p.add_argument(
+        "--max-minutes",
+        type=float,
+        help="stop after this many minutes with a checkpoint (continue with --resume)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a model config field, e.g. --set n_points=64 (repeatable)",
+    )
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -553,9 +702,15 @@ def parse_curriculum(text: str) -> tuple:
     try:
         items = [tuple(int(v) for v in part.split(":")) for part in text.split(",")]
     except ValueError:
-        raise ValueError(f"--curriculum {text!r}: expected STEP:WINDOW pairs, e.g. 0:15,1000:0") from None
-    if any(len(i) != 2 or i[0] < 0 or i[1] < 0 for i in items) or [i[0] for i in items] != sorted(i[0] for i in items):
-        raise ValueError(f"--curriculum {text!r}: expected increasing STEP:WINDOW pairs (WINDOW >= 0)")
+        raise ValueError(
+            f"--curriculum {text!r}: expected STEP:WINDOW pairs, e.g. 0:15,1000:0"
+        ) from None
+    if any(len(i) != 2 or i[0] < 0 or i[1] < 0 for i in items) or [i[0] for i in items] != sorted(
+        i[0] for i in items
+    ):
+        raise ValueError(
+            f"--curriculum {text!r}: expected increasing STEP:WINDOW pairs (WINDOW >= 0)"
+        )
     return tuple(items)
 
 
@@ -565,7 +720,12 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         if not Path(args.data).is_dir():
             raise FileNotFoundError(f"--data {args.data}: no such folder")
         over["data"] = str(args.data)
-    for name, key in (("steps", "steps"), ("batch_size", "batch_size"), ("lr", "lr"), ("seed", "seed")):
+    for name, key in (
+        ("steps", "steps"),
+        ("batch_size", "batch_size"),
+        ("lr", "lr"),
+        ("seed", "seed"),
+    ):
         if getattr(args, name) is not None:
             over[key] = getattr(args, name)
     if getattr(args, "curriculum", None):
@@ -591,9 +751,14 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
             mo[k.strip()] = _parse_value(v)
     if mo:
         over["model_overrides"] = mo
+    preset = get_run_preset(args.preset)
     cfg = get_run_preset(args.preset, **over)
-    if cfg.lr_decay_step > cfg.steps:
-        cfg = replace(cfg, lr_decay_step=max(1, int(0.8 * cfg.steps)))
+    if cfg.steps != preset.steps:  # keep the decay (and the curriculum) at the same fraction
+        frac = cfg.steps / preset.steps
+        changes: dict[str, Any] = {"lr_decay_step": max(1, round(preset.lr_decay_step * frac))}
+        if "curriculum" not in over:
+            changes["curriculum"] = tuple((round(s * frac), w) for s, w in preset.curriculum)
+        cfg = replace(cfg, **changes)
     return cfg
 
 
@@ -601,12 +766,17 @@ def main(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     if args.resume and (Path(args.out) / "config.json").exists():
         cfg = RunConfig.from_dict(json.loads((Path(args.out) / "config.json").read_text()))
-    result = train(cfg, args.out, device=args.device, resume=args.resume,
-                   max_minutes=args.max_minutes, progress=not args.no_progress)
+    result = train(
+        cfg,
+        args.out,
+        device=args.device,
+        resume=args.resume,
+        max_minutes=args.max_minutes,
+        progress=not args.no_progress,
+    )
     ev = result["last_eval"]
     msg = f"trained {result['step']} steps in {result['train_seconds'] / 60:.1f} min"
     if ev:
         msg += f"; held-out RRA@15 {100 * ev['rra@15']:.1f}%, CC@0.2 {100 * ev['cc@0.2']:.1f}%"
     print(msg + f"; run folder {args.out}")
     return 0
-

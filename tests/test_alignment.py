@@ -38,7 +38,11 @@ def test_weights_ignore_outliers_and_batch():
     w = torch.ones(2, 8, dtype=torch.bool)
     w[:, -1] = False
     s, R, t = umeyama(src, dst, weights=w)
-    assert torch.allclose(s, torch.full((2,), 2.0, dtype=f64)) and s.shape == (2,) and R.shape == (2, 3, 3)
+    assert (
+        torch.allclose(s, torch.full((2,), 2.0, dtype=f64))
+        and s.shape == (2,)
+        and R.shape == (2, 3, 3)
+    )
 
 
 def test_degenerate_source_gives_best_constant():

@@ -46,6 +46,7 @@ def random_cameras(C, seed, target=None, radius=(2.0, 4.0), dtype=f64):
 
 # --------------------------------------------------------------------- basic pose algebra
 
+
 def test_centres_and_inverse_hand_example():
     R = axis_angle_to_matrix(torch.tensor([0.0, 0.0, math.pi / 2], dtype=f64))
     t = torch.tensor([1.0, 2.0, 3.0], dtype=f64)
@@ -96,6 +97,7 @@ def test_project_hand_example_and_unproject_round_trip():
 
 # --------------------------------------------------------------------- principal rays
 
+
 def test_principal_ray_intersection_hand_example():
     # three cameras on the axes, all looking at (0.1, 0.2, 0.3)
     target = torch.tensor([0.1, 0.2, 0.3], dtype=f64)
@@ -107,7 +109,9 @@ def test_principal_ray_intersection_hand_example():
 def test_principal_ray_intersection_skew_rays_hand_example():
     # two skew lines: x axis at z=0 and y axis at z=1 -> midpoint of the common normal (0,0,0.5)
     R0, t0 = look_at(torch.tensor([-5.0, 0, 0], dtype=f64), torch.zeros(3, dtype=f64))
-    R1, t1 = look_at(torch.tensor([0.0, -5.0, 1.0], dtype=f64), torch.tensor([0.0, 0.0, 1.0], dtype=f64))
+    R1, t1 = look_at(
+        torch.tensor([0.0, -5.0, 1.0], dtype=f64), torch.tensor([0.0, 0.0, 1.0], dtype=f64)
+    )
     p = principal_ray_intersection(torch.stack([R0, R1]), torch.stack([t0, t1]))
     assert torch.allclose(p, torch.tensor([0.0, 0.0, 0.5], dtype=f64), atol=1e-12)
 
@@ -151,7 +155,9 @@ def test_principal_ray_intersection_mask_ignores_padded_cameras():
     junk_R, junk_t = random_cameras(2, 2, target=torch.tensor([5.0, 5.0, 5.0], dtype=f64))
     RR, tt = torch.cat([R, junk_R]), torch.cat([t, junk_t])
     mask = torch.tensor([True] * 5 + [False] * 2)
-    assert torch.allclose(principal_ray_intersection(RR, tt, mask=mask), principal_ray_intersection(R, t))
+    assert torch.allclose(
+        principal_ray_intersection(RR, tt, mask=mask), principal_ray_intersection(R, t)
+    )
 
 
 def test_principal_ray_intersection_needs_two_cameras():
@@ -161,6 +167,7 @@ def test_principal_ray_intersection_needs_two_cameras():
 
 
 # --------------------------------------------------------------------- canonical frame
+
 
 @given(st.integers(2, 9), st.integers(0, 10_000))
 def test_canonical_frame_definition(C, seed):
@@ -205,6 +212,7 @@ def test_canonicalize_gradcheck():
 
 # --------------------------------------------------------------------- intrinsics after crops
 
+
 def test_crop_resize_intrinsics_matches_interpolated_image_content():
     H, W = 40, 60
     v, u = torch.meshgrid(torch.arange(H, dtype=f64), torch.arange(W, dtype=f64), indexing="ij")
@@ -212,7 +220,9 @@ def test_crop_resize_intrinsics_matches_interpolated_image_content():
     box = torch.tensor([10.0, 4.0, 50.0, 36.0], dtype=f64)  # 40 x 32 crop
     out_h, out_w = 16, 20
     crop = img[..., 4:36, 10:50]
-    res = torch.nn.functional.interpolate(crop, size=(out_h, out_w), mode="bilinear", align_corners=False)
+    res = torch.nn.functional.interpolate(
+        crop, size=(out_h, out_w), mode="bilinear", align_corners=False
+    )
     K = torch.tensor([[80.0, 0, 29.5], [0, 80.0, 19.5], [0, 0, 1]], dtype=f64)
     K2 = crop_resize_intrinsics(K, box, (out_h, out_w))
     # a 3D point projecting to new pixel (i, j) must have old coordinates == the value stored there
@@ -220,7 +230,9 @@ def test_crop_resize_intrinsics_matches_interpolated_image_content():
     uv_old, _ = project(X, K, torch.eye(3, dtype=f64), torch.zeros(3, dtype=f64))
     uv_new, _ = project(X, K2, torch.eye(3, dtype=f64), torch.zeros(3, dtype=f64))
     # sample the resized image (whose value is the old pixel coordinate) at uv_new, bilinearly
-    grid = torch.stack([(uv_new[:, 0] + 0.5) / out_w * 2 - 1, (uv_new[:, 1] + 0.5) / out_h * 2 - 1], -1)
+    grid = torch.stack(
+        [(uv_new[:, 0] + 0.5) / out_w * 2 - 1, (uv_new[:, 1] + 0.5) / out_h * 2 - 1], -1
+    )
     inside = (grid.abs() < 0.8).all(-1)
     sampled = torch.nn.functional.grid_sample(res, grid[None, None], align_corners=False)[0, :, 0].T
     assert inside.sum() > 10
@@ -228,6 +240,7 @@ def test_crop_resize_intrinsics_matches_interpolated_image_content():
 
 
 # --------------------------------------------------------------------- PyTorch3D / CO3D
+
 
 def p3d_project_reference(X, R, T, focal, pp, image_size_hw, fmt):
     """Independent reference: PyTorch3D's PerspectiveCameras (NDC) then its NDC->pixel map."""
@@ -244,8 +257,12 @@ def p3d_project_reference(X, R, T, focal, pp, image_size_hw, fmt):
 def test_pytorch3d_hand_worked_example():
     # identity rotation, 5 units ahead, NDC focal 2, image 100 x 200 (H x W), isotropic
     K, R, t = opencv_from_pytorch3d(
-        torch.eye(3, dtype=f64), torch.tensor([0.0, 0, 5], dtype=f64),
-        torch.tensor([2.0, 2.0], dtype=f64), torch.zeros(2, dtype=f64), (100, 200), "ndc_isotropic",
+        torch.eye(3, dtype=f64),
+        torch.tensor([0.0, 0, 5], dtype=f64),
+        torch.tensor([2.0, 2.0], dtype=f64),
+        torch.zeros(2, dtype=f64),
+        (100, 200),
+        "ndc_isotropic",
     )
     assert torch.allclose(K, torch.tensor([[100.0, 0, 100], [0, 100, 50], [0, 0, 1]], dtype=f64))
     assert torch.allclose(R, torch.diag(torch.tensor([-1.0, -1, 1], dtype=f64)))
@@ -263,7 +280,10 @@ def test_pytorch3d_conversion_matches_reference_projection_and_round_trips(fmt, 
     T = torch.tensor([0.1, -0.2, 4.0], dtype=f64) + 0.1 * torch.randn(3, generator=g, dtype=f64)
     focal = 1.5 + torch.rand(2, generator=g, dtype=f64)
     pp = 0.1 * torch.randn(2, generator=g, dtype=f64)
-    hw = (int(torch.randint(20, 300, (1,), generator=g)), int(torch.randint(20, 300, (1,), generator=g)))
+    hw = (
+        int(torch.randint(20, 300, (1,), generator=g)),
+        int(torch.randint(20, 300, (1,), generator=g)),
+    )
     K, Rcv, tcv = opencv_from_pytorch3d(R, T, focal, pp, hw, fmt)
     X = torch.randn(8, 3, generator=g, dtype=f64) * 0.5
     uv, _ = project(X, K, Rcv, tcv)
@@ -276,8 +296,14 @@ def test_pytorch3d_conversion_matches_reference_projection_and_round_trips(fmt, 
 def test_pytorch3d_batched_and_bad_input():
     R = random_rotations(5, torch.Generator().manual_seed(0), dtype=f64)
     T = torch.randn(5, 3, dtype=f64)
-    K, Rc, tc = opencv_from_pytorch3d(R, T, torch.ones(5, 2, dtype=f64), torch.zeros(5, 2, dtype=f64),
-                                      torch.tensor([[64, 80]] * 5), "ndc_isotropic")
+    K, Rc, tc = opencv_from_pytorch3d(
+        R,
+        T,
+        torch.ones(5, 2, dtype=f64),
+        torch.zeros(5, 2, dtype=f64),
+        torch.tensor([[64, 80]] * 5),
+        "ndc_isotropic",
+    )
     assert K.shape == (5, 3, 3) and Rc.shape == (5, 3, 3) and tc.shape == (5, 3)
     with pytest.raises(ValueError, match="unknown intrinsics_format 'screen'"):
         opencv_from_pytorch3d(R, T, torch.ones(5, 2), torch.zeros(5, 2), (64, 64), "screen")
@@ -288,6 +314,7 @@ def test_pytorch3d_batched_and_bad_input():
 
 
 # --------------------------------------------------------------------- COLMAP
+
 
 def test_colmap_hand_example_and_round_trip():
     K = torch.tensor([[500.0, 0, 255.5], [0, 510.0, 191.5], [0, 0, 1]], dtype=f64)
@@ -318,6 +345,7 @@ def test_colmap_agrees_with_pycolmap_projection():
 
 
 # --------------------------------------------------------------------- OpenGL / NeRF
+
 
 def test_opengl_hand_example_and_round_trip():
     # OpenGL camera at (0, 0, 2) with identity orientation looks down -z at the origin

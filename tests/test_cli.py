@@ -21,5 +21,7 @@ def test_info_prints_conventions(capsys):
 
 
 def test_console_script_runs():
-    r = subprocess.run([sys.executable, "-m", "sparsepose_lite.cli", "info"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "sparsepose_lite.cli", "info"], capture_output=True, text=True
+    )
     assert r.returncode == 0 and "torch" in r.stdout

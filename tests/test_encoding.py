@@ -9,9 +9,18 @@ from sparsepose_lite.encoding import fourier_encode, fourier_encoding_dim
 def test_hand_worked_values():
     x = torch.tensor([[0.25, -1.0]], dtype=torch.float64)
     e = fourier_encode(x, n_freqs=2)
-    expected = [0.25, -1.0,
-                math.sin(math.pi / 4), math.sin(-math.pi), math.cos(math.pi / 4), math.cos(-math.pi),
-                math.sin(math.pi / 2), math.sin(-2 * math.pi), math.cos(math.pi / 2), math.cos(-2 * math.pi)]
+    expected = [
+        0.25,
+        -1.0,
+        math.sin(math.pi / 4),
+        math.sin(-math.pi),
+        math.cos(math.pi / 4),
+        math.cos(-math.pi),
+        math.sin(math.pi / 2),
+        math.sin(-2 * math.pi),
+        math.cos(math.pi / 2),
+        math.cos(-2 * math.pi),
+    ]
     assert torch.allclose(e, torch.tensor([expected], dtype=torch.float64), atol=1e-12)
 
 

@@ -25,12 +25,15 @@ f64 = torch.float64
 
 # ------------------------------------------------ independent reference (numpy only, written from DESIGN.md)
 
+
 def ref_angle(Ra, Rb):
     """Angle of Ra Rb^T: ||R - I||_F = 2 sqrt(2) sin(a/2) near 0 (precise), acos of the trace otherwise."""
     Rr = Ra @ Rb.T
     c = (np.trace(Rr) - 1) / 2
     if c > 0:
-        return math.degrees(2 * math.asin(min(1.0, np.linalg.norm(Rr - np.eye(3)) / (2 * math.sqrt(2)))))
+        return math.degrees(
+            2 * math.asin(min(1.0, np.linalg.norm(Rr - np.eye(3)) / (2 * math.sqrt(2))))
+        )
     return math.degrees(math.acos(max(-1.0, c)))
 
 
@@ -51,11 +54,11 @@ def ref_umeyama(src, dst):
 def ref_canonical(R, t):
     R0, t0 = R[0], t[0]
     Rc = np.stack([Ri @ R0.T for Ri in R])
-    tc = np.stack([ti - Rci @ t0 for Rci, ti in zip(Rc, t)])
-    centres = np.stack([-Ri.T @ ti for Ri, ti in zip(Rc, tc)])
+    tc = np.stack([ti - Rci @ t0 for Rci, ti in zip(Rc, t, strict=False)])
+    centres = np.stack([-Ri.T @ ti for Ri, ti in zip(Rc, tc, strict=False)])
     dirs = Rc[:, 2, :]
     A = sum(np.eye(3) - np.outer(d, d) for d in dirs)
-    b = sum((np.eye(3) - np.outer(d, d)) @ c for d, c in zip(dirs, centres))
+    b = sum((np.eye(3) - np.outer(d, d)) @ c for d, c in zip(dirs, centres, strict=False))
     p = np.linalg.solve(A, b)
     return Rc, tc / np.linalg.norm(p)
 
@@ -65,8 +68,8 @@ def ref_metrics(Rp, tp, Rg, tg):
     pairs = [(i, j) for i in range(C) for j in range(i + 1, C)]
     errs = [ref_angle(Rp[i] @ Rp[j].T, Rg[i] @ Rg[j].T) for i, j in pairs]
     out = {f"rra@{th}": np.mean([e < th for e in errs]) for th in (10, 15, 30)}
-    cp = np.stack([-R.T @ t for R, t in zip(Rp, tp)])
-    cg = np.stack([-R.T @ t for R, t in zip(Rg, tg)])
+    cp = np.stack([-R.T @ t for R, t in zip(Rp, tp, strict=False)])
+    cg = np.stack([-R.T @ t for R, t in zip(Rg, tg, strict=False)])
     s, R, t = ref_umeyama(cp, cg)
     aligned = (s * (R @ cp.T)).T + t
     scale = np.linalg.norm(cg - cg.mean(0), axis=1).max()
@@ -74,7 +77,7 @@ def ref_metrics(Rp, tp, Rg, tg):
     out["cc@0.1"], out["cc@0.2"] = np.mean(e < 0.1), np.mean(e < 0.2)
     Rgc, tgc = ref_canonical(Rg, tg)
     _, tpc = ref_canonical(Rp, tp)
-    cgc = np.stack([-R.T @ t for R, t in zip(Rgc, tgc)])
+    cgc = np.stack([-R.T @ t for R, t in zip(Rgc, tgc, strict=False)])
     scale_c = np.linalg.norm(cgc - cgc.mean(0), axis=1).max()
     et = np.linalg.norm(tpc[1:] - tgc[1:], axis=1) / scale_c
     out["t@0.2"] = np.mean(et < 0.2)
@@ -85,14 +88,21 @@ def orbit(C, seed, radius=3.0):
     g = torch.Generator().manual_seed(seed)
     az = torch.rand(C, generator=g, dtype=f64) * 2 * math.pi
     el = torch.deg2rad(10 + 30 * torch.rand(C, generator=g, dtype=f64))
-    eyes = radius * torch.stack([torch.cos(el) * torch.cos(az), torch.cos(el) * torch.sin(az), torch.sin(el)], -1)
+    eyes = radius * torch.stack(
+        [torch.cos(el) * torch.cos(az), torch.cos(el) * torch.sin(az), torch.sin(el)], -1
+    )
     return look_at(eyes, 0.05 * torch.randn(C, 3, generator=g, dtype=f64))
 
 
 def perturb(R, t, seed, rot_deg, trans):
     g = torch.Generator().manual_seed(seed)
     aa = torch.randn(len(R), 3, generator=g, dtype=f64)
-    aa = aa / aa.norm(dim=-1, keepdim=True) * math.radians(rot_deg) * torch.rand(len(R), 1, generator=g, dtype=f64)
+    aa = (
+        aa
+        / aa.norm(dim=-1, keepdim=True)
+        * math.radians(rot_deg)
+        * torch.rand(len(R), 1, generator=g, dtype=f64)
+    )
     return axis_angle_to_matrix(aa) @ R, t + trans * torch.randn(len(R), 3, generator=g, dtype=f64)
 
 
@@ -160,7 +170,9 @@ def test_unregistered_cameras_count_as_wrong():
 def test_constant_prediction_floor_is_lenient_at_small_c():
     # DESIGN.md: a constant prediction scores CC@0.2 well above 0 at small C; check it is below 1
     Rg, tg = orbit(3, 2)
-    m = camera_metrics(torch.eye(3, dtype=f64).expand(3, 3, 3), torch.zeros(3, 3, dtype=f64), Rg, tg)
+    m = camera_metrics(
+        torch.eye(3, dtype=f64).expand(3, 3, 3), torch.zeros(3, 3, dtype=f64), Rg, tg
+    )
     assert 0.0 <= m["cc@0.2"] < 1.0 and m["t@0.2"] < 1.0
 
 

@@ -52,15 +52,25 @@ def test_dense_loss_is_low_for_perfect_features_and_high_for_constant_ones():
     uv = torch.stack([u, v], -1).reshape(1, -1, 2).expand(8, -1, -1)
     X = unproject(uv, b["depth"].flatten(1), b["K"], b["R"], b["t"])
     feats = fourier_encode(X * 3, 4).permute(0, 2, 1).reshape(8, -1, S, S)
-    loss_good, top1_good = dense_correspondence_loss(feats, b, 4, 32, 0.05, torch.Generator().manual_seed(0))
-    loss_bad, top1_bad = dense_correspondence_loss(torch.ones_like(feats), b, 4, 32, 0.05,
-                                                   torch.Generator().manual_seed(0))
+    loss_good, top1_good = dense_correspondence_loss(
+        feats, b, 4, 32, 0.05, torch.Generator().manual_seed(0)
+    )
+    loss_bad, top1_bad = dense_correspondence_loss(
+        torch.ones_like(feats), b, 4, 32, 0.05, torch.Generator().manual_seed(0)
+    )
     assert top1_good > 0.6 and top1_bad < 0.2 and loss_good < loss_bad
 
 
 def test_tiny_pretraining_run_writes_a_loadable_encoder(tmp_path):
-    cfg = PretrainConfig(image_size=32, steps=2, sequences_per_batch=2, views_per_sequence=3,
-                         eval_every=100, eval_sequences=2, dense_weight=1.0)
+    cfg = PretrainConfig(
+        image_size=32,
+        steps=2,
+        sequences_per_batch=2,
+        views_per_sequence=3,
+        eval_every=100,
+        eval_sequences=2,
+        dense_weight=1.0,
+    )
     out = tmp_path / "enc.pt"
     r = pretrain_encoder(cfg, out, progress=False, log=lambda *_: None)
     assert r["step"] == 2 and 0 <= r["match_top1"] <= 1
@@ -70,8 +80,9 @@ def test_tiny_pretraining_run_writes_a_loadable_encoder(tmp_path):
     from sparsepose_lite.model import SparsePose
     from sparsepose_lite.model.config import get_preset
 
-    model = SparsePose(get_preset("cpu").replace(image_size=32, encoder_weights=str(out),
-                                                 freeze_encoder=True))
+    model = SparsePose(
+        get_preset("cpu").replace(image_size=32, encoder_weights=str(out), freeze_encoder=True)
+    )
     for k, v in state["encoder"].items():
         assert torch.equal(model.encoder.state_dict()[k], v), k
     assert not any(p.requires_grad for p in model.encoder.parameters())

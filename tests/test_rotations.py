@@ -30,8 +30,11 @@ def test_hand_worked_quaternion_90_deg_about_z():
     expected = torch.tensor([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]], dtype=torch.float64)
     assert torch.allclose(R, expected, atol=1e-12)
     # x axis goes to y axis
-    assert torch.allclose(R @ torch.tensor([1.0, 0, 0], dtype=torch.float64),
-                          torch.tensor([0.0, 1, 0], dtype=torch.float64), atol=1e-12)
+    assert torch.allclose(
+        R @ torch.tensor([1.0, 0, 0], dtype=torch.float64),
+        torch.tensor([0.0, 1, 0], dtype=torch.float64),
+        atol=1e-12,
+    )
     assert torch.allclose(matrix_to_quaternion(expected), q, atol=1e-12)
 
 
@@ -48,8 +51,10 @@ def test_quaternion_input_is_normalized_and_sign_canonical():
     assert torch.allclose(quaternion_to_matrix(q), quaternion_to_matrix(-q / 2), atol=1e-6)
     assert matrix_to_quaternion(quaternion_to_matrix(q))[0] > 0
     # w == 0: first non-zero component made positive
-    assert torch.equal(standardize_quaternion(torch.tensor([0.0, 0.0, -1.0, 0.0])),
-                       torch.tensor([0.0, 0.0, 1.0, 0.0]))
+    assert torch.equal(
+        standardize_quaternion(torch.tensor([0.0, 0.0, -1.0, 0.0])),
+        torch.tensor([0.0, 0.0, 1.0, 0.0]),
+    )
 
 
 @given(axis_angles())
@@ -68,8 +73,16 @@ def test_quaternion_round_trip_near_0_and_180(v):
     assert torch.allclose(quaternion_to_matrix(q), R, atol=1e-9)
     # the quaternion of the axis-angle vector, computed by hand, up to sign
     theta = float(v.norm())
-    q_ref = torch.cat([torch.tensor([math.cos(theta / 2)], dtype=torch.float64),
-                       (v / max(theta, 1e-300)) * math.sin(theta / 2)]) if theta > 0 else torch.tensor([1.0, 0, 0, 0], dtype=torch.float64)
+    q_ref = (
+        torch.cat(
+            [
+                torch.tensor([math.cos(theta / 2)], dtype=torch.float64),
+                (v / max(theta, 1e-300)) * math.sin(theta / 2),
+            ]
+        )
+        if theta > 0
+        else torch.tensor([1.0, 0, 0, 0], dtype=torch.float64)
+    )
     assert min(float((q - q_ref).abs().max()), float((q + q_ref).abs().max())) < 1e-7
 
 
@@ -100,13 +113,23 @@ def test_geodesic_angle_equals_angle_of_relative_rotation(v, w):
 
 @given(axis_angles())
 def test_geodesic_angle_of_axis_angle_is_its_norm(v):
-    assert abs(float(geodesic_angle(axis_angle_to_matrix(v), torch.eye(3, dtype=torch.float64)))
-               - float(v.norm())) < 1e-9
+    assert (
+        abs(
+            float(geodesic_angle(axis_angle_to_matrix(v), torch.eye(3, dtype=torch.float64)))
+            - float(v.norm())
+        )
+        < 1e-9
+    )
 
 
 def test_geodesic_angle_precise_near_zero_where_acos_fails():
     v = torch.tensor([1e-7, 0, 0], dtype=torch.float64)
-    assert abs(float(geodesic_angle(axis_angle_to_matrix(v), torch.eye(3, dtype=torch.float64))) - 1e-7) < 1e-15
+    assert (
+        abs(
+            float(geodesic_angle(axis_angle_to_matrix(v), torch.eye(3, dtype=torch.float64))) - 1e-7
+        )
+        < 1e-15
+    )
 
 
 def test_random_rotations_are_uniform_and_seeded():
@@ -117,12 +140,16 @@ def test_random_rotations_are_uniform_and_seeded():
     assert float(R.mean(0).abs().max()) < 0.02
     mean_angle = float(geodesic_angle(R, torch.eye(3, dtype=torch.float64)).mean())
     assert abs(mean_angle - (math.pi / 2 + 2 / math.pi)) < 0.02
-    assert torch.equal(random_rotations(3, torch.Generator().manual_seed(1)),
-                       random_rotations(3, torch.Generator().manual_seed(1)))
+    assert torch.equal(
+        random_rotations(3, torch.Generator().manual_seed(1)),
+        random_rotations(3, torch.Generator().manual_seed(1)),
+    )
 
 
 def test_gradcheck_float64():
-    q = torch.tensor([[0.9, 0.1, -0.3, 0.2], [0.2, 0.7, 0.1, -0.5]], dtype=torch.float64, requires_grad=True)
+    q = torch.tensor(
+        [[0.9, 0.1, -0.3, 0.2], [0.2, 0.7, 0.1, -0.5]], dtype=torch.float64, requires_grad=True
+    )
     assert torch.autograd.gradcheck(quaternion_to_matrix, (q,))
     v = torch.tensor([[0.3, -0.2, 1.1], [2.0, 0.5, -0.4]], dtype=torch.float64, requires_grad=True)
     assert torch.autograd.gradcheck(axis_angle_to_matrix, (v,))
@@ -156,7 +183,9 @@ def test_batched_leading_dims():
     ],
 )
 def test_wrong_shape_names_expected_and_received(fn, bad):
-    with pytest.raises(ValueError, match=r"expected shape .*got \(" + ", ".join(map(str, bad.shape))):
+    with pytest.raises(
+        ValueError, match=r"expected shape .*got \(" + ", ".join(map(str, bad.shape))
+    ):
         fn(bad)
 
 

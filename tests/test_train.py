@@ -17,18 +17,46 @@ from sparsepose_lite.train import (
     train,
 )
 
-TINY_MODEL = {"cnn_channels": [8, 16, 16, 32], "feature_dim": 16, "global_dim": 32, "init_dim": 32,
-              "init_layers": 1, "init_heads": 2, "init_ff_dim": 64, "init_mlp_hidden": 32,
-              "refine_steps": 2, "n_points": 16, "refine_dim": 32, "refine_layers": 1,
-              "refine_heads": 2, "refine_ff_dim": 64, "lstm_dim": 32, "pose_mlp_hidden": 32,
-              "freeze_encoder": False}
+TINY_MODEL = {
+    "cnn_channels": [8, 16, 16, 32],
+    "feature_dim": 16,
+    "global_dim": 32,
+    "init_dim": 32,
+    "init_layers": 1,
+    "init_heads": 2,
+    "init_ff_dim": 64,
+    "init_mlp_hidden": 32,
+    "refine_steps": 2,
+    "n_points": 16,
+    "refine_dim": 32,
+    "refine_layers": 1,
+    "refine_heads": 2,
+    "refine_ff_dim": 64,
+    "lstm_dim": 32,
+    "pose_mlp_hidden": 32,
+    "freeze_encoder": False,
+}
 
 
 def tiny_config(**kw) -> RunConfig:
-    base = RunConfig(model_preset="cpu", model_overrides=TINY_MODEL, steps=4, batch_size=2,
-                     lr=1e-3, lr_decay_step=3, views=(3, 4), image_size=32, train_length=8,
-                     n_frames=20, eval_every=4, eval_sequences=1, eval_views=(3,),
-                     checkpoint_every=2, log_every=1, num_workers=0)
+    base = RunConfig(
+        model_preset="cpu",
+        model_overrides=TINY_MODEL,
+        steps=4,
+        batch_size=2,
+        lr=1e-3,
+        lr_decay_step=3,
+        views=(3, 4),
+        image_size=32,
+        train_length=8,
+        n_frames=20,
+        eval_every=4,
+        eval_sequences=1,
+        eval_views=(3,),
+        checkpoint_every=2,
+        log_every=1,
+        num_workers=0,
+    )
     return replace(base, **kw)
 
 
@@ -46,8 +74,14 @@ def test_tiny_run_writes_files_and_resumes(tmp_path):
     out = tmp_path / "run"
     r = train(cfg, out, max_minutes=None, progress=False)
     assert r["step"] == 4
-    for name in ("config.json", "checkpoint.pt", "model.pt", "metrics.csv", "train_log.csv",
-                 "learning_curve.png"):
+    for name in (
+        "config.json",
+        "checkpoint.pt",
+        "model.pt",
+        "metrics.csv",
+        "train_log.csv",
+        "learning_curve.png",
+    ):
         assert (out / name).exists(), name
     ev = r["last_eval"]
     assert 0.0 <= ev["rra@15"] <= 1.0 and "init_rra@15/C=3" in ev
@@ -110,8 +144,13 @@ def _free_port() -> int:
 
 
 def _ddp_worker(rank, world, port, out, result_dir):
-    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), WORLD_SIZE=str(world),
-                      RANK=str(rank), LOCAL_RANK=str(rank))
+    os.environ.update(
+        MASTER_ADDR="127.0.0.1",
+        MASTER_PORT=str(port),
+        WORLD_SIZE=str(world),
+        RANK=str(rank),
+        LOCAL_RANK=str(rank),
+    )
     torch.set_num_threads(1)
     cfg = tiny_config(steps=3, eval_every=1000, checkpoint_every=3)
     train(cfg, out, progress=False)
@@ -133,9 +172,11 @@ def _ddp_grad_worker(rank, world, port, result_dir):
     torch.set_num_threads(1)
     dist.init_process_group("gloo", rank=rank, world_size=world)
     torch.manual_seed(0)
-    cfg = get_preset("cpu").replace(image_size=32, init_only=True,
-                                    **{k: (tuple(v) if isinstance(v, list) else v)
-                                       for k, v in TINY_MODEL.items()})
+    cfg = get_preset("cpu").replace(
+        image_size=32,
+        init_only=True,
+        **{k: (tuple(v) if isinstance(v, list) else v) for k, v in TINY_MODEL.items()},
+    )
     model = SparsePose(cfg)
     ddp = torch.nn.parallel.DistributedDataParallel(model)
     batch = _fixed_batch()
@@ -149,10 +190,16 @@ def _ddp_grad_worker(rank, world, port, result_dir):
         opt.zero_grad()
         loss.backward()
         if first is None:  # DDP-averaged gradients and this rank's loss at the first step
-            first = {"loss": loss.detach(),
-                     "grads": {n: p.grad.clone() for n, p in model.named_parameters() if p.grad is not None}}
+            first = {
+                "loss": loss.detach(),
+                "grads": {
+                    n: p.grad.clone() for n, p in model.named_parameters() if p.grad is not None
+                },
+            }
         opt.step()
-    torch.save({"weights": model.state_dict(), **first}, os.path.join(result_dir, f"grad_rank{rank}.pt"))
+    torch.save(
+        {"weights": model.state_dict(), **first}, os.path.join(result_dir, f"grad_rank{rank}.pt")
+    )
     dist.destroy_process_group()
 
 
@@ -160,8 +207,9 @@ def _fixed_batch():
     from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
     from sparsepose_lite.train import to_model_batch
 
-    ds = OnTheFlyDataset(split="train", num_views=3, image_size=32, length=4, n_frames=20,
-                         mode="eval", seed=5)
+    ds = OnTheFlyDataset(
+        split="train", num_views=3, image_size=32, length=4, n_frames=20, mode="eval", seed=5
+    )
     return to_model_batch(collate([ds[i] for i in range(4)]), "cpu")
 
 
@@ -181,9 +229,11 @@ def test_ddp_two_ranks_on_cpu(tmp_path):
     from sparsepose_lite.model.config import get_preset
 
     torch.manual_seed(0)
-    cfg = get_preset("cpu").replace(image_size=32, init_only=True,
-                                    **{k: (tuple(v) if isinstance(v, list) else v)
-                                       for k, v in TINY_MODEL.items()})
+    cfg = get_preset("cpu").replace(
+        image_size=32,
+        init_only=True,
+        **{k: (tuple(v) if isinstance(v, list) else v) for k, v in TINY_MODEL.items()},
+    )
     model = SparsePose(cfg)
     batch = _fixed_batch()
     o = model(batch["images"], batch["K"], batch["mask"])
@@ -193,3 +243,20 @@ def test_ddp_two_ranks_on_cpu(tmp_path):
     for n, p in model.named_parameters():
         if p.grad is not None:
             assert torch.allclose(p.grad, r0["grads"][n], rtol=1e-4, atol=1e-7), n
+
+
+def test_cli_steps_override_scales_the_schedule():
+    import argparse
+
+    from sparsepose_lite.train import config_from_args, configure_parser
+
+    p = argparse.ArgumentParser()
+    configure_parser(p)
+    base = get_run_preset("quick")
+    cfg = config_from_args(p.parse_args(["--out", "x", "--steps", str(2 * base.steps)]))
+    assert cfg.lr_decay_step == 2 * base.lr_decay_step
+    assert [s for s, _ in cfg.curriculum] == [2 * s for s, _ in base.curriculum]
+    cfg = config_from_args(p.parse_args(["--out", "x", "--steps", "100", "--curriculum", "0:6"]))
+    assert cfg.curriculum == ((0, 6),) and cfg.lr_decay_step == round(
+        base.lr_decay_step * 100 / base.steps
+    )

@@ -27,8 +27,9 @@ class _LearnedMethod(PoseMethod):
         self.seed = seed
 
     def predict(self, problem: PoseProblem) -> PoseResult:
-        out = predict_poses(self.model, problem.images, problem.K,
-                            return_steps=self.initial_only, seed=problem.seed)
+        out = predict_poses(
+            self.model, problem.images, problem.K, return_steps=self.initial_only, seed=problem.seed
+        )
         if self.initial_only:
             R, t = out["R_steps"][0], out["t_steps"][0]
         else:
