@@ -59,6 +59,10 @@ class RunConfig:
         checkpoint_every: steps between checkpoints.
         seed: everything random derives from it.
         num_workers: DataLoader workers rendering data in the background.
+    ``init_from``: a ``model.pt`` whose weights start the run (fine-tuning, e.g. widening the
+    baselines of a model trained on short arcs); the optimizer starts fresh. Its model config
+    must equal this run's.
+
     A pretrained encoder (``sparsepose-lite pretrain-encoder``) is a model override:
     ``model_overrides={"encoder_weights": PATH, "freeze_encoder": True}`` (``--encoder PATH``).
     """
@@ -84,6 +88,7 @@ class RunConfig:
     log_every: int = 25
     seed: int = 0
     num_workers: int = 1
+    init_from: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -397,7 +402,7 @@ def train(
 
     from .data.dataset import CO3DDataset, OnTheFlyDataset, collate
     from .model import SparsePose
-    from .model.config import CHECKPOINT_VERSION, get_preset
+    from .model.config import CHECKPOINT_VERSION, SparsePoseConfig, get_preset
     from .model.inference import save_model
 
     world_size, rank, local_rank = _dist_info()
@@ -419,13 +424,23 @@ def train(
 
     ckpt_path = out / "checkpoint.pt"
     start_step, train_seconds = 0, 0.0
-    model_cfg = get_preset(cfg.model_preset).replace(
-        image_size=cfg.image_size, **cfg.model_overrides
+    # through from_dict, which validates and turns JSON lists back into tuples
+    model_cfg = SparsePoseConfig.from_dict(
+        {
+            **get_preset(cfg.model_preset).to_dict(),
+            "image_size": cfg.image_size,
+            **cfg.model_overrides,
+        }
     )
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     random.seed(cfg.seed)
-    model = SparsePose(model_cfg).to(dev)
+    model = SparsePose(model_cfg)
+    if cfg.init_from and not resume:
+        from .model.inference import load_model
+
+        model.load_state_dict(load_model(cfg.init_from, expected_config=model_cfg).state_dict())
+    model = model.to(dev)
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=cfg.lr)
     sched = torch.optim.lr_scheduler.StepLR(
@@ -551,7 +566,8 @@ def train(
                 loss, logs = model.loss_fn(outp, batch)
                 if not torch.isfinite(loss):
                     names = ", ".join(
-                        f"{c}/{s}" for c, s in zip(sample["category"], sample["sequence_name"], strict=False)
+                        f"{c}/{s}"
+                        for c, s in zip(sample["category"], sample["sequence_name"], strict=False)
                     )
                     raise NonFiniteLossError(
                         f"non-finite loss ({float(loss)}) at step {step + 1} on the batch [{names}]; "
@@ -738,6 +754,10 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         if not 2 <= lo <= hi:
             raise ValueError(f"--views {args.views!r}: need 2 <= LO <= HI")
         over["views"] = (lo, hi)
+    if getattr(args, "init_from", None):
+        if not Path(args.init_from).is_file():
+            raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
+        over["init_from"] = str(args.init_from)
     mo: dict[str, Any] = {}
     if getattr(args, "encoder", None):
         if not Path(args.encoder).is_file():

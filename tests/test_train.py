@@ -260,3 +260,21 @@ def test_cli_steps_override_scales_the_schedule():
     assert cfg.curriculum == ((0, 6),) and cfg.lr_decay_step == round(
         base.lr_decay_step * 100 / base.steps
     )
+
+
+def test_init_from_starts_with_the_given_weights(tmp_path):
+    cfg = tiny_config(steps=2, eval_every=100)
+    train(cfg, tmp_path / "a", progress=False)
+    src = tmp_path / "a" / "model.pt"
+    # one step at lr 0 after loading: the saved weights are exactly the source's
+    train(replace(cfg, steps=1, lr=0.0, init_from=str(src)), tmp_path / "b", progress=False)
+    wa = torch.load(src, weights_only=True)["state_dict"]
+    wb = torch.load(tmp_path / "b" / "model.pt", weights_only=True)["state_dict"]
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    # ... and differ from a fresh model's
+    train(replace(cfg, steps=1, lr=0.0, seed=1), tmp_path / "c", progress=False)
+    wc = torch.load(tmp_path / "c" / "model.pt", weights_only=True)["state_dict"]
+    assert not all(torch.equal(wa[k], wc[k]) for k in wa)
+    other = replace(cfg, steps=1, init_from=str(src), model_overrides={**TINY_MODEL, "n_points": 8})
+    with pytest.raises(ValueError, match="differs"):
+        train(other, tmp_path / "d", progress=False)
