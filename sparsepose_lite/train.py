@@ -686,6 +686,11 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         help="start from this pretrained encoder file (sparsepose-lite pretrain-encoder), frozen",
     )
     p.add_argument(
+        "--init-from",
+        metavar="MODEL",
+        help="start from the weights of this model.pt (same model config; fine-tuning)",
+    )
+    p.add_argument(
         "--max-minutes",
         type=float,
         help="stop after this many minutes with a checkpoint (continue with --resume)",
