@@ -1,0 +1,33 @@
+"""The committed checkpoint loads and does what its model card says (on a small held-out set)."""
+
+from pathlib import Path
+
+import pytest
+import torch
+
+import sparsepose_lite
+from sparsepose_lite.model.inference import load_model
+from sparsepose_lite.train import RunConfig, evaluate_model
+
+CKPT = Path(sparsepose_lite.__file__).parent / "checkpoints" / "sparsepose-quick.pt"
+
+
+@pytest.mark.skipif(not CKPT.exists(), reason="no shipped checkpoint")
+def test_shipped_checkpoint_beats_the_identity_floor_on_medium_baselines():
+    torch.manual_seed(0)
+    model = load_model(CKPT)
+    state = torch.load(CKPT, weights_only=True)
+    assert state["step"] > 0 and "run_config" in state  # trained by this code, recipe beside it
+    cfg = RunConfig(eval_sequences=2, eval_views=(5,))
+    ours = evaluate_model(model, cfg, "cpu", frame_window=40)
+
+    class Identity(torch.nn.Module):
+        def forward(self, images, K, mask, generator=None):
+            B, C = mask.shape
+            R, t = torch.eye(3).expand(B, C, 3, 3), torch.zeros(B, C, 3)
+            return {"R": R, "t": t, "R_init": R, "t_init": t}
+
+    floor = evaluate_model(Identity(), cfg, "cpu", frame_window=40)
+    # model card: 55.0 % vs the identity floor's 22.9 % (64 sequences); here 16 sequences
+    assert ours["rra@15"] > floor["rra@15"] + 0.15, (ours["rra@15"], floor["rra@15"])
+    assert ours["cc@0.2"] > floor["cc@0.2"] + 0.3
