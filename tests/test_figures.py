@@ -205,26 +205,9 @@ def test_lstm_steps_curve_averages_categories_then_views():
 def tiny_config(**kw):
     from sparsepose_lite.model import SparsePoseConfig
 
-    base = dict(
-        image_size=32,
-        cnn_channels=(8, 16, 16, 16),
-        feature_dim=8,
-        global_dim=16,
-        init_dim=16,
-        init_layers=1,
-        init_heads=2,
-        init_ff_dim=16,
-        init_mlp_hidden=16,
-        refine_steps=2,
-        n_points=8,
-        refine_dim=16,
-        refine_layers=1,
-        refine_heads=2,
-        refine_ff_dim=16,
-        lstm_dim=16,
-        pose_mlp_hidden=16,
-        update_init_scale=0.3,
-    )
+    from .test_reproduce import TINY  # one tiny model for the figure and reproduce tests
+
+    base = dict(TINY, update_init_scale=0.3)
     base.update(kw)
     return SparsePoseConfig(**base)
 
