@@ -197,19 +197,13 @@ def append_csv(path: Path, row: dict[str, Any]) -> None:
 
 def to_model_batch(sample: dict[str, Any], device) -> dict[str, Any]:
     """A collated dataset batch -> the model's batch dict (canonical poses, ``mask``)."""
-    out = {
+    return {
         "images": sample["images"].to(device, non_blocking=True),
         "K": sample["K"].to(device),
         "R": sample["R_canonical"].to(device),
         "t": sample["t_canonical"].to(device),
         "mask": sample["view_mask"].to(device),
     }
-    for key in ("R_world", "light_world", "up_world"):
-        if key in sample:
-            out[key] = sample[key].to(device)
-    if "R" in sample:
-        out["R_world"] = sample["R"].to(device)
-    return out
 
 
 def _rng_state() -> dict[str, Any]:
