@@ -34,7 +34,6 @@ with the CPU shared; COLMAP and OpenCV take about 5 s per 9-view sequence there)
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import math
 import os
@@ -176,14 +175,6 @@ def make_plan(
 
 
 # ----------------------------------------------------------------------------- helpers
-
-
-def _sha256(path: str | os.PathLike) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def check_checkpoint(path: str | os.PathLike) -> Path:
@@ -401,6 +392,7 @@ def write_report(
     generated: dict,
 ) -> Path:
     """``out/REPORT.md``: plan, command, machine, tables, figures, targets, timings."""
+    from .evaluate import _sha256 as sha256_of_file
     from .evaluate import markdown_tables
     from .figures import CAPTIONS, FIGURES, _atomic_write_text, read_metrics_csv, timing_rows
 
@@ -421,7 +413,7 @@ def write_report(
         "## Plan",
         "",
         plan.describe(),
-        (f"- checkpoint sha256: `{_sha256(ckpt)[:16]}`" + _model_line(ckpt))
+        (f"- checkpoint sha256: `{sha256_of_file(ckpt)[:16]}`" + _model_line(ckpt))
         if ckpt.is_file()
         else "- checkpoint: not used",
         f"- test set this run: {generated}",
