@@ -54,6 +54,8 @@ class RunConfig:
         train_length: sequences per epoch of the on-the-fly dataset.
         curriculum: ``((step, frame_window), ...)``: from ``step`` on, the C frames come from
             ``frame_window`` consecutive orbit frames (``0`` = the whole orbit). Empty: whole orbit.
+            A tuple of windows is a mix, one drawn per sequence (``(6, 40, 0)``: a third each),
+            so a stage can widen the baselines without dropping the short ones.
         eval_every, eval_sequences, eval_views: held-out evaluation (test categories, uniform
             protocol, fixed seeds).
         checkpoint_every: steps between checkpoints.
@@ -109,7 +111,10 @@ class RunConfig:
             if k in d:
                 d[k] = tuple(d[k])
         if "curriculum" in d:
-            d["curriculum"] = tuple(tuple(x) for x in d["curriculum"])
+            d["curriculum"] = tuple(
+                (int(s), tuple(int(v) for v in w) if isinstance(w, (list, tuple)) else int(w))
+                for s, w in d["curriculum"]
+            )
         return cls(**d)
 
 
@@ -156,13 +161,43 @@ def get_run_preset(name: str, **overrides: Any) -> RunConfig:
     return replace(RUN_PRESETS[name], **overrides)
 
 
-def frame_window_at(cfg: RunConfig, step: int) -> int | None:
-    """The curriculum's frame window at ``step`` (``None``: frames from the whole orbit)."""
-    window = 0
+def frame_window_at(cfg: RunConfig, step: int) -> int | tuple[int, ...] | None:
+    """The curriculum's frame window at ``step``: an int, a tuple (a mix of windows, ``0`` in
+    it = the whole orbit) or ``None`` (frames from the whole orbit)."""
+    window: int | tuple[int, ...] = 0
     for start, w in cfg.curriculum:
         if step >= start:
-            window = int(w)
+            window = tuple(int(v) for v in w) if isinstance(w, (list, tuple)) else int(w)
+    if isinstance(window, tuple):
+        if len(set(window)) == 1:
+            window = window[0]
+        else:
+            return window
     return window or None
+
+
+def widest_window(window: int | tuple[int, ...] | None) -> int | None:
+    """The widest finite window of a curriculum stage (``None``: the stage reaches the whole
+    orbit, which the held-out evaluation scores already).
+
+    >>> widest_window((6, 40)), widest_window((6, 0)), widest_window(15), widest_window(None)
+    (40, None, 15, None)
+    """
+    if window is None:
+        return None
+    ws = window if isinstance(window, tuple) else (window,)
+    return None if 0 in ws else max(ws)
+
+
+def window_label(window: int | tuple[int, ...] | None) -> str:
+    """``"6+40+0"`` for a mix, ``"15"``, ``"0"`` for the whole orbit (the train log's column).
+
+    >>> window_label((6, 40, 0)), window_label(15), window_label(None)
+    ('6+40+0', '15', '0')
+    """
+    if window is None:
+        return "0"
+    return "+".join(str(w) for w in window) if isinstance(window, tuple) else str(window)
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -582,7 +617,7 @@ def train(
                         "train_seconds": round(train_seconds, 2),
                         "loss": float(loss.detach()),
                         "lr": sched.get_last_lr()[0],
-                        "frame_window": window or 0,
+                        "frame_window": window_label(window),
                     }
                     row.update({k: float(v) for k, v in logs.items()})
                     append_csv(out / "train_log.csv", row)
@@ -591,7 +626,9 @@ def train(
                     t_eval = time.perf_counter()
                     last_eval = evaluate_model(model, cfg, dev)
                     # also score the curriculum's current baselines (NaN: whole orbit already)
-                    win = evaluate_model(model, cfg, dev, frame_window=window) if window else {}
+                    # (the widest window of a mix)
+                    scored = widest_window(window)
+                    win = evaluate_model(model, cfg, dev, frame_window=scored) if scored else {}
                     last_eval.update(
                         {f"win_{k}": win.get(k, float("nan")) for k in ("rra@15", "init_rra@15")}
                     )
@@ -607,9 +644,9 @@ def train(
                         f"(init {100 * last_eval['init_rra@15']:.1f}%), "
                         f"CC@0.2 {100 * last_eval['cc@0.2']:.1f}%"
                     )
-                    if window:
+                    if scored:
                         msg += (
-                            f"; on the {window}-frame window RRA@15 "
+                            f"; on the {scored}-frame window RRA@15 "
                             f"{100 * last_eval['win_rra@15']:.1f}%"
                         )
                     bar.write(msg + f" [eval {time.perf_counter() - t_eval:.0f}s]")
@@ -671,6 +708,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         "--curriculum",
         metavar="STEP:WINDOW,...",
         help="frame windows by step, e.g. '0:15,1000:40,2000:0' (0 = whole orbit); "
+        "W1+W2 mixes windows, one drawn per sequence, e.g. '0:6,1000:6+40+0'; "
         "'none' trains on the whole orbit from the start (the paper)",
     )
     p.add_argument("--views", metavar="LO-HI", help="range of C per sequence, e.g. 3-9")
@@ -707,25 +745,32 @@ def _parse_value(text: str) -> Any:
 
 
 def parse_curriculum(text: str) -> tuple:
-    """``"0:15,1000:0"`` -> ``((0, 15), (1000, 0))``; ``"none"`` -> ``()``.
+    """``"0:15,1000:0"`` -> ``((0, 15), (1000, 0))``; ``"none"`` -> ``()``. ``W1+W2+...`` is a
+    mix of windows, one drawn per sequence.
 
     >>> parse_curriculum("0:15, 500:40,1000:0")
     ((0, 15), (500, 40), (1000, 0))
+    >>> parse_curriculum("0:6,500:6+40,1000:6+40+0")
+    ((0, 6), (500, (6, 40)), (1000, (6, 40, 0)))
     """
     if text.strip().lower() in ("none", ""):
         return ()
+    usage = (
+        f"--curriculum {text!r}: expected increasing STEP:WINDOW pairs (WINDOW >= 0, or a mix "
+        "W1+W2), e.g. 0:15,1000:15+40+0"
+    )
+    items = []
     try:
-        items = [tuple(int(v) for v in part.split(":")) for part in text.split(",")]
+        for part in text.split(","):
+            step, window = part.split(":")
+            ws = tuple(int(v) for v in window.split("+"))
+            items.append((int(step), ws if len(ws) > 1 else ws[0]))
     except ValueError:
-        raise ValueError(
-            f"--curriculum {text!r}: expected STEP:WINDOW pairs, e.g. 0:15,1000:0"
-        ) from None
-    if any(len(i) != 2 or i[0] < 0 or i[1] < 0 for i in items) or [i[0] for i in items] != sorted(
-        i[0] for i in items
-    ):
-        raise ValueError(
-            f"--curriculum {text!r}: expected increasing STEP:WINDOW pairs (WINDOW >= 0)"
-        )
+        raise ValueError(usage) from None
+    steps = [s for s, _ in items]
+    flat = [v for _, w in items for v in (w if isinstance(w, tuple) else (w,))]
+    if min(steps) < 0 or min(flat) < 0 or steps != sorted(steps):
+        raise ValueError(usage)
     return tuple(items)
 
 

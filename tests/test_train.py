@@ -14,6 +14,7 @@ from sparsepose_lite.train import (
     RunConfig,
     frame_window_at,
     get_run_preset,
+    parse_curriculum,
     train,
 )
 
@@ -60,11 +61,22 @@ def tiny_config(**kw) -> RunConfig:
     return replace(base, **kw)
 
 
+def test_parse_curriculum_mixes_and_errors():
+    assert parse_curriculum("0:6, 100:6+40+0+0") == ((0, 6), (100, (6, 40, 0, 0)))
+    for bad in ("0:6+x", "100:6,0:15", "0:-6", "0:6+-1", "6"):
+        with pytest.raises(ValueError, match="expected increasing STEP:WINDOW"):
+            parse_curriculum(bad)
+
+
 def test_presets_and_curriculum():
     assert get_run_preset("paper").lr == 1e-4 and get_run_preset("paper").curriculum == ()
     cfg = tiny_config(curriculum=((0, 10), (3, 30), (6, 0)))
     assert [frame_window_at(cfg, s) for s in (0, 2, 3, 5, 6, 100)] == [10, 10, 30, 30, None, None]
     assert RunConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    # a mixed stage keeps the short windows while it adds wide ones
+    mixed = tiny_config(curriculum=((0, 6), (4, (6, 40)), (8, (6, 40, 0)), (9, (15, 15))))
+    assert [frame_window_at(mixed, s) for s in (0, 4, 8, 9)] == [6, (6, 40), (6, 40, 0), 15]
+    assert RunConfig.from_dict(json.loads(json.dumps(mixed.to_dict()))) == mixed
     with pytest.raises(ValueError, match="unknown preset"):
         get_run_preset("huge")
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -60,16 +61,21 @@ def sample_frame_indices(
     num_views: int,
     rng: np.random.Generator,
     protocol: str = "uniform",
-    frame_window: int | None = None,
+    frame_window: int | Sequence[int] | None = None,
 ) -> np.ndarray:
     """Sorted indices of ``num_views`` distinct frames out of ``num_frames``.
 
     ``"uniform"`` (RelPose's evaluation protocol): evenly spaced, ``floor(o + k F / C)`` with
     the offset ``o`` uniform in ``[0, F / C)``. ``"random"``: a uniform random subset, within a
-    random window of ``frame_window`` consecutive frames if given.
+    random window of ``frame_window`` consecutive frames if given. A sequence of windows is a
+    mix: each draw picks one of them uniformly (``0`` = the whole orbit; repeat an entry to
+    weight it), so a curriculum can widen the baselines and keep the short ones.
 
     >>> sample_frame_indices(100, 4, np.random.default_rng(0)).tolist()
     [15, 40, 65, 90]
+    >>> idx = sample_frame_indices(100, 3, np.random.default_rng(0), "random", (6, 0))
+    >>> len(idx), bool((np.diff(idx) > 0).all())
+    (3, True)
     """
     if not 1 <= num_views <= num_frames:
         raise ValueError(
@@ -81,6 +87,12 @@ def sample_frame_indices(
         idx = np.floor(offset + step * np.arange(num_views)).astype(np.int64)
         return np.minimum(idx, num_frames - 1)
     if protocol == "random":
+        if frame_window is not None and not isinstance(frame_window, (int, np.integer)):
+            mix = [int(w) for w in frame_window]
+            if not mix:
+                raise ValueError("frame_window: an empty mix of windows")
+            frame_window = mix[int(rng.integers(len(mix)))] if len(mix) > 1 else mix[0]
+            frame_window = frame_window or None  # 0: the whole orbit
         w = (
             num_frames
             if frame_window is None
@@ -267,7 +279,8 @@ class CO3DDataset(_Sampler, torch.utils.data.Dataset):
         crop_jitter: train-mode crop augmentation (see :func:`square_box`); off in eval.
         subset_name, splits: keep only the frames of ``set_lists_<subset_name>.json`` in these
             splits (e.g. ``"synthetic", ("train",)``).
-        frame_window: train draws come from this many consecutive frames (short baselines).
+        frame_window: train draws come from this many consecutive frames (short baselines), or
+            from one of several windows per draw (a mix; see :func:`sample_frame_indices`).
         load_depth: also return ``depths (C, 1, S, S)`` (nearest-neighbour crops; 0 = none).
         check_files: fail at construction if any image file is missing.
 
@@ -291,7 +304,7 @@ class CO3DDataset(_Sampler, torch.utils.data.Dataset):
         crop_jitter: float = 0.0,
         subset_name: str | None = None,
         splits: tuple[str, ...] | None = None,
-        frame_window: int | None = None,
+        frame_window: int | Sequence[int] | None = None,
         load_depth: bool = False,
         check_files: bool = True,
         mask_threshold: float = 0.4,
@@ -439,7 +452,7 @@ class OnTheFlyDataset(_Sampler, torch.utils.data.Dataset):
         seed: int = 0,
         margin: float = 0.1,
         crop_jitter: float = 0.0,
-        frame_window: int | None = None,
+        frame_window: int | Sequence[int] | None = None,
         background: str = "world",
         mask_threshold: float = 0.4,
     ) -> None:

@@ -130,6 +130,24 @@ def test_random_protocol_window():
         assert len(set(idx)) == 5 and idx.max() - idx.min() < 10
 
 
+def test_random_protocol_mix_of_windows():
+    # a mix (6, 0): about half the draws span < 6 frames, the others the whole orbit
+    spans = [
+        np.ptp(sample_frame_indices(100, 5, np.random.default_rng(s), "random", (6, 0)))
+        for s in range(400)
+    ]
+    narrow = np.mean([sp < 6 for sp in spans])
+    assert 0.4 < narrow < 0.6 and max(spans) > 50
+    # the same window twice is that window; a mix is reproducible from the seed
+    for s in range(20):
+        idx = sample_frame_indices(100, 4, np.random.default_rng(s), "random", (10, 10))
+        assert np.ptp(idx) < 10
+    a, b = (sample_frame_indices(100, 4, np.random.default_rng(3), "random", (6, 40)) for _ in "ab")
+    assert a.tolist() == b.tolist()
+    with pytest.raises(ValueError, match="empty mix"):
+        sample_frame_indices(100, 4, np.random.default_rng(0), "random", ())
+
+
 def test_eval_is_fixed_and_order_shuffled(fake_root):
     a = CO3DDataset(fake_root, num_views=5, image_size=24, mode="eval", seed=7)
     b = CO3DDataset(fake_root, num_views=5, image_size=24, mode="eval", seed=7)
