@@ -532,7 +532,8 @@ def colmap_from_opencv(
 def opencv_from_colmap(
     qvec: torch.Tensor, tvec: torch.Tensor, params: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """COLMAP ``qvec (w, x, y, z)``, ``tvec``, PINHOLE ``params (fx, fy, cx, cy)`` to OpenCV ``(K, R, t)``.
+    """COLMAP ``qvec (w, x, y, z)``, ``tvec``, PINHOLE ``params (fx, fy, cx, cy)`` to OpenCV
+    ``(K, R, t)``.
 
     ``SIMPLE_PINHOLE`` params ``(f, cx, cy)`` are accepted too.
     """

@@ -27,7 +27,10 @@ Outputs in ``--out``:
 
 * ``records.jsonl`` -- one line per (method, views, sequence), appended as each finishes (one
   ``write`` of a whole line; a torn last line from an interrupted run is dropped on the next
-  start). A rerun skips the records it finds: an interrupted run resumes.
+  start). A rerun skips the records it finds: an interrupted run resumes. Each record holds
+  the metrics, the frames, and the predicted poses (``R``, ``t`` in the order of
+  ``frame_numbers``, OpenCV world-to-camera, 6 decimals; ``cameras_registered``), so figures
+  and readers never need to run a method again.
 * ``metrics.csv`` -- one row per (method, views, category): the means over its sequences.
 * ``summary.json`` -- per method and views, the mean over categories
   (:func:`sparsepose_lite.metrics.aggregate_metrics`).
@@ -130,6 +133,13 @@ def _atomic_write_text(path: Path, text: str) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _rounded(x, decimals: int = 6) -> list:
+    """A tensor ``x`` as nested lists of floats rounded to ``decimals`` (compact records)."""
+    import torch
+
+    return torch.round(x.detach().cpu().double(), decimals=decimals).tolist()
 
 
 def read_records(path: Path) -> list[dict]:
@@ -432,6 +442,11 @@ def evaluate(
                 record["error"] = f"{type(err).__name__}: {err}"
             record.update(camera_metrics(R, t, sample["R"], sample["t"], reg))
             record.update(registered=float(reg.double().mean()), seconds=float(seconds), info=info)
+            record.update(
+                R=_rounded(R),
+                t=_rounded(t),
+                cameras_registered=[bool(b) for b in reg.tolist()],
+            )
             if method_info(name).needs_checkpoint:
                 record["checkpoint"] = ckpt_sha
             append_record(rec_path, record)

@@ -73,7 +73,8 @@ def _inputs(R_pred, t_pred, R_gt, t_gt, registered):
         check_shape(x, n, tr)
         if x.dim() != len(tr) + 1:
             raise ValueError(
-                f"{n}: expected shape (C, {', '.join(map(str, tr))}) for one sequence, got {tuple(x.shape)}"
+                f"{n}: expected shape (C, {', '.join(map(str, tr))}) for one sequence, "
+                f"got {tuple(x.shape)}"
             )
     C = R_gt.shape[0]
     for x, n in ((R_pred, "R_pred"), (t_pred, "t_pred"), (t_gt, "t_gt")):

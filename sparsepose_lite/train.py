@@ -599,7 +599,8 @@ def train(
                         for c, s in zip(sample["category"], sample["sequence_name"], strict=False)
                     )
                     raise NonFiniteLossError(
-                        f"non-finite loss ({float(loss)}) at step {step + 1} on the batch [{names}]; "
+                        f"non-finite loss ({float(loss)}) at step {step + 1} "
+                        f"on the batch [{names}]; "
                         f"the last good checkpoint ({ckpt_path}) is kept"
                     )
                 opt.zero_grad(set_to_none=True)

@@ -1,4 +1,5 @@
-"""Shared test settings: deterministic torch, float64 where precision is tested, hypothesis profile."""
+"""Shared test settings: deterministic torch, float64 where precision is tested, and the
+hypothesis profile."""
 
 import os
 

@@ -96,6 +96,22 @@ def test_writes_the_csv_summary_and_tables(root, tmp_path):
     for r in recs:
         frames.setdefault((r["views"], r["sequence"]), set()).add(tuple(r["frame_numbers"]))
     assert all(len(v) == 1 for v in frames.values()) and len(recs) == 16
+    # each record holds the poses it was scored on: scoring them again gives its metrics
+    from sparsepose_lite.data import CO3DDataset
+    from sparsepose_lite.metrics import camera_metrics
+
+    for r in recs:
+        ds = CO3DDataset(root, [r["category"]], num_views=r["views"], mode="eval", seed=0)
+        gt = next(ds[i] for i, q in enumerate(ds.sequences) if q.sequence_name == r["sequence"])
+        assert gt["frame_numbers"].tolist() == r["frame_numbers"]
+        m = camera_metrics(
+            torch.tensor(r["R"]),
+            torch.tensor(r["t"]),
+            gt["R"],
+            gt["t"],
+            torch.tensor(r["cameras_registered"]),
+        )
+        assert all(m[k] == pytest.approx(r[k], abs=1e-6) for k in ("rra@15", "rra@30", "cc@0.2"))
 
 
 def test_an_interrupted_run_resumes_without_recomputing(root, tmp_path, probe):

@@ -257,6 +257,8 @@ def test_figure_poses_are_the_evaluations_poses(tiny, tmp_path):
     camera-centre examples."""
     from sparsepose_lite.baselines import base, register_method
     from sparsepose_lite.baselines.learned import InitialEstimate, SparsePoseMethod
+    from sparsepose_lite.evaluate import _sha256
+    from sparsepose_lite.figures.make import stored_poses
 
     seen = {}
 
@@ -295,6 +297,8 @@ def test_figure_poses_are_the_evaluations_poses(tiny, tmp_path):
             checkpoint=str(tiny / "model.pt"),
             progress=False,
         )
+        stored = stored_poses(tmp_path / "eval", _sha256(str(tiny / "model.pt")))
+        not_ours = stored_poses(tmp_path / "eval", "another-checkpoint")
     finally:
         base._REGISTRY.pop("sp-probe", None)
         base._REGISTRY.pop("init-probe", None)
@@ -310,6 +314,16 @@ def test_figure_poses_are_the_evaluations_poses(tiny, tmp_path):
         assert torch.allclose(
             torch.tensor(e["R"], dtype=torch.float64), seen["sp-probe", name], atol=1e-6
         )
+    # the figure takes the poses evaluate stored instead of running the method again
+    assert len(stored) == 8 and not_ours == {}  # 2 methods x 2 C x 2 categories
+    seen.clear()
+    reused = fg.compute_pose_examples(
+        tiny / "root", ["sp-probe"], [3, 4], 2, progress=False, stored=stored
+    )
+    assert seen == {}  # not run (no checkpoint given, and no method registered now)
+    for a, b in zip(examples, reused, strict=True):
+        assert a["sequence"] == b["sequence"] and a["registered"] == b["registered"]
+        assert torch.allclose(torch.tensor(a["R"]), torch.tensor(b["R"]), atol=1e-5)
 
 
 def test_lstm_steps_records(tiny):

@@ -23,11 +23,12 @@ from .geometry_strategies import axis_angles
 f64 = torch.float64
 
 
-# ------------------------------------------------ independent reference (numpy only, written from DESIGN.md)
+# ---------------------------------- independent reference (numpy only, written from DESIGN.md)
 
 
 def ref_angle(Ra, Rb):
-    """Angle of Ra Rb^T: ||R - I||_F = 2 sqrt(2) sin(a/2) near 0 (precise), acos of the trace otherwise."""
+    """Angle of Ra Rb^T: ||R - I||_F = 2 sqrt(2) sin(a/2) near 0 (precise), else acos of the
+    trace."""
     Rr = Ra @ Rb.T
     c = (np.trace(Rr) - 1) / 2
     if c > 0:

@@ -63,6 +63,29 @@ def _eval_config(results: Path) -> dict[str, Any]:
     return json.loads(path.read_text())
 
 
+def stored_poses(results: Path, ckpt_sha: str | None) -> dict[tuple, dict]:
+    """``evaluate``'s records that hold poses, by ``(method, views, category, sequence)``; a
+    learned method's only if made with the checkpoint ``ckpt_sha``."""
+    from ..baselines import method_info
+    from ..evaluate import RECORDS, read_records
+
+    path = Path(results) / RECORDS
+    if not path.is_file():
+        return {}
+    out = {}
+    for r in read_records(path):
+        if "R" not in r:
+            continue
+        try:
+            learned = method_info(r["method"]).needs_checkpoint
+        except ValueError:  # a method this version does not know
+            continue
+        if learned and r.get("checkpoint") != ckpt_sha:
+            continue
+        out[r["method"], int(r["views"]), r["category"], r["sequence"]] = r
+    return out
+
+
 def make_figures(
     results: str | os.PathLike,
     out: str | os.PathLike | None = None,
@@ -184,6 +207,7 @@ def make_figures(
                 checkpoint=checkpoint,
                 seed=eval_seed(),
                 progress=progress,
+                stored=stored_poses(results, ckpt_sha),
             )
             _write_jsonl(out / "poses.jsonl", examples)
             remember("poses.jsonl", key)

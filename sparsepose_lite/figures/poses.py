@@ -1,7 +1,7 @@
-"""Re-running methods for the figures that need poses (``evaluate`` stores none):
-the evaluation's own problems (same views, order, crops, seeds), the poses of a few
-methods on them, the checkpoint's poses after each number of LSTM steps, and the caches
-these are kept in (``poses.jsonl``, ``lstm_steps.csv``)."""
+"""Poses for the figures: the evaluation's own problems (same views, order, crops, seeds), the
+poses of a few methods on them (taken from ``evaluate``'s records where they hold them, run
+otherwise), the checkpoint's poses after each number of LSTM steps, and the caches these are
+kept in (``poses.jsonl``, ``lstm_steps.csv``)."""
 
 from __future__ import annotations
 
@@ -103,8 +103,12 @@ def compute_pose_examples(
     checkpoint: str | None = None,
     seed: int = 0,
     progress: bool = True,
+    stored: dict[tuple, dict] | None = None,
 ) -> list[dict[str, Any]]:
     """Poses of ``methods`` on ``sequences`` sequences (different categories) at each C.
+
+    ``stored`` maps ``(method, C, category, sequence)`` to an ``evaluate`` record holding the
+    poses (``R``, ``t``, ``cameras_registered``): those are reused, the rest are run.
 
     Returns:
         one dict per (C, sequence, method): ``method, views, category, sequence`` and lists
@@ -115,18 +119,29 @@ def compute_pose_examples(
 
     from ..baselines import get_method
 
-    models = {m: get_method(m, checkpoint=checkpoint) for m in methods}
+    stored = stored or {}
+    models: dict[str, Any] = {}
     out = []
     problems = list(eval_problems(data, views, sequences, seed, per_category=False))
     bar = tqdm(
-        total=len(problems) * len(models),
+        total=len(problems) * len(methods),
         desc="figures: poses",
         unit="run",
         disable=not progress,
         dynamic_ncols=True,
     )
     for C, seq, sample, images_for in problems:
-        for name, method in models.items():
+        for name in methods:
+            rec = stored.get((name, C, seq.category, seq.sequence_name))
+            if rec is not None:
+                R, t = torch.tensor(rec["R"]), torch.tensor(rec["t"])
+                reg = torch.tensor(rec["cameras_registered"])
+                out.append(_example(name, C, seq, sample, R, t, reg))
+                bar.update(1)
+                continue
+            if name not in models:
+                models[name] = get_method(name, checkpoint=checkpoint)
+            method = models[name]
             try:
                 res = method(images_for(method))
                 R, t, reg = res.R, res.t, res.registered
@@ -134,22 +149,24 @@ def compute_pose_examples(
                 bar.write(f"figures: {name} failed on {seq.sequence_name} C={C}: {err}")
                 R, t = torch.eye(3).expand(C, 3, 3), torch.zeros(C, 3)
                 reg = torch.zeros(C, dtype=torch.bool)
-            out.append(
-                {
-                    "method": name,
-                    "views": C,
-                    "category": seq.category,
-                    "sequence": seq.sequence_name,
-                    "R": _tolist(R),
-                    "t": _tolist(t),
-                    "registered": [bool(b) for b in reg.tolist()],
-                    "R_gt": _tolist(sample["R"]),
-                    "t_gt": _tolist(sample["t"]),
-                }
-            )
+            out.append(_example(name, C, seq, sample, R, t, reg))
             bar.update(1)
     bar.close()
     return out
+
+
+def _example(name, C, seq, sample, R, t, reg) -> dict[str, Any]:
+    return {
+        "method": name,
+        "views": C,
+        "category": seq.category,
+        "sequence": seq.sequence_name,
+        "R": _tolist(R),
+        "t": _tolist(t),
+        "registered": [bool(b) for b in reg.tolist()],
+        "R_gt": _tolist(sample["R"]),
+        "t_gt": _tolist(sample["t"]),
+    }
 
 
 def lstm_steps_poses(

@@ -21,7 +21,7 @@ behaviour; see :mod:`sparsepose_lite.model.config`):
 * ``loss_on_all_steps`` and ``detach_between_steps`` exist as aids, off by default.
 """
 
-from .config import CHECKPOINT_VERSION, PRESETS, SparsePoseConfig, TrainConfig, get_preset
+from .config import CHECKPOINT_VERSION, PRESETS, SparsePoseConfig, get_preset
 from .inference import load_model, model_checkpoint, predict_poses, save_model
 from .losses import AdaptiveRobustLoss, SparsePoseLoss, general_robust_loss
 from .sparsepose import SparsePose
@@ -30,7 +30,6 @@ __all__ = [
     "CHECKPOINT_VERSION",
     "PRESETS",
     "SparsePoseConfig",
-    "TrainConfig",
     "get_preset",
     "SparsePose",
     "SparsePoseLoss",

@@ -2,8 +2,8 @@
 
 One flat dataclass, :class:`SparsePoseConfig`, holds every architectural choice and every
 ablation switch, so that a checkpoint can store it as a plain dict (``asdict``) and rebuild the
-exact model. :class:`TrainConfig` holds the optimiser schedule of the paper's hyperparameter
-table (supplementary, Table "Hyperparameters and implementation details"); the trainer reads it.
+exact model. The optimisation schedule (the rest of the paper's hyperparameter table) is a run
+setting: :class:`sparsepose_lite.train.RunConfig` and its presets.
 
 The paper's six ablations (Sec. 4, "Ablation study") map to these switches:
 
@@ -29,7 +29,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 CHECKPOINT_VERSION = "sparsepose-lite-model/1"
@@ -160,7 +160,9 @@ class SparsePoseConfig:
     """Departure (off by default): supervise every refinement step, not only the last one."""
     robust_alpha_range: tuple[float, float] = (0.001, 1.999)
     """Range of the learnable shape alpha (Barron's adaptive loss uses alpha in [0, 2])."""
-    robust_scale_init: float = 1.0
+    robust_scale_init: float | str = 1.0
+    """Initial scale c of the adaptive kernels, or ``"auto"`` (a departure): the median of the
+    first training batch's residuals. c = 1 is about ten times the residuals of this task."""
     robust_scale_min: float = 1e-3
 
     def __post_init__(self) -> None:
@@ -190,6 +192,14 @@ class SparsePoseConfig:
             raise ValueError("init_dim / refine_dim must be divisible by init_heads / refine_heads")
         if self.encoder_input == "paired" and self.encoder != "cnn":
             raise ValueError("encoder_input='paired' needs the CNN encoder (6-channel input)")
+        if self.robust_scale_init != "auto" and not (
+            isinstance(self.robust_scale_init, (int, float))
+            and self.robust_scale_init > self.robust_scale_min
+        ):
+            raise ValueError(
+                f"robust_scale_init must be 'auto' or a number > robust_scale_min "
+                f"({self.robust_scale_min}), got {self.robust_scale_init!r}"
+            )
         lo, hi = self.robust_alpha_range
         if not 0.0 <= lo < hi <= 4.0:
             raise ValueError(f"robust_alpha_range must satisfy 0 <= lo < hi <= 4, got {(lo, hi)}")
@@ -221,88 +231,48 @@ class SparsePoseConfig:
         return replace(self, **changes)
 
 
-@dataclass(frozen=True)
-class TrainConfig:
-    """Optimisation hyperparameters (the paper's table; the trainer consumes these)."""
-
-    steps: int = 500_000
-    lr: float = 1e-4
-    lr_decay_step: int = 250_000
-    lr_decay_factor: float = 10.0
-    min_views: int = 3
-    max_views: int = 9
-    sequences_per_step: int = 1
-    optimizer: str = "adam"
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class Preset:
-    model: SparsePoseConfig = field(default_factory=SparsePoseConfig)
-    train: TrainConfig = field(default_factory=TrainConfig)
-
-
-PRESETS: dict[str, Preset] = {
+PRESETS: dict[str, SparsePoseConfig] = {
     # Small and fast: 64x64 images, CNN from scratch, P = 128; the package's CPU default.
-    "cpu": Preset(
-        model=SparsePoseConfig(),
-        train=TrainConfig(steps=20_000, lr=3e-4, lr_decay_step=15_000, sequences_per_step=8),
-    ),
+    "cpu": SparsePoseConfig(),
     # What the ``quick`` training recipe uses: the cpu model with fewer points, steps and layers,
     # so that 10 CPU minutes are thousands of updates. With a pretrained CNN, set
     # encoder_weights=... and freeze_encoder=True (a frozen *random* encoder would be useless).
-    "quick": Preset(
-        model=SparsePoseConfig(n_points=64, refine_steps=4, init_layers=2, refine_layers=1),
-        train=TrainConfig(steps=3_000, lr=3e-4, lr_decay_step=2_500, sequences_per_step=8),
-    ),
+    "quick": SparsePoseConfig(n_points=64, refine_steps=4, init_layers=2, refine_layers=1),
     # The paper's hyperparameter table. Inferred where the paper is silent: 224x224 input
     # (DINO's resolution), the refiner's token width (refine_dim), and the LSTM width.
-    "paper": Preset(
-        model=SparsePoseConfig(
-            image_size=224,
-            encoder="dino",
-            freeze_encoder=True,
-            init_dim=768,
-            init_layers=4,
-            init_heads=8,
-            init_ff_dim=2048,
-            init_mlp_hidden=512,
-            init_mlp_layers=3,
-            refine_steps=10,
-            n_points=1000,
-            point_dim=32,
-            refine_dim=512,
-            refine_layers=4,
-            refine_heads=2,
-            refine_ff_dim=2048,
-            lstm_dim=512,
-            pose_mlp_hidden=512,
-            pose_mlp_layers=3,
-        ),
-        train=TrainConfig(
-            steps=500_000,
-            lr=1e-4,
-            lr_decay_step=250_000,
-            lr_decay_factor=10.0,
-            min_views=3,
-            max_views=9,
-            sequences_per_step=1,
-        ),
+    "paper": SparsePoseConfig(
+        image_size=224,
+        encoder="dino",
+        freeze_encoder=True,
+        init_dim=768,
+        init_layers=4,
+        init_heads=8,
+        init_ff_dim=2048,
+        init_mlp_hidden=512,
+        init_mlp_layers=3,
+        refine_steps=10,
+        n_points=1000,
+        point_dim=32,
+        refine_dim=512,
+        refine_layers=4,
+        refine_heads=2,
+        refine_ff_dim=2048,
+        lstm_dim=512,
+        pose_mlp_hidden=512,
+        pose_mlp_layers=3,
     ),
 }
 
 
-def get_preset(name: str, train: bool = False) -> SparsePoseConfig | Preset:
-    """The model config of preset ``name`` (or the whole :class:`Preset` with ``train=True``).
+def get_preset(name: str) -> SparsePoseConfig:
+    """The model config of preset ``name``.
 
     Raises:
         ValueError: for an unknown preset name.
     """
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
-    return PRESETS[name] if train else PRESETS[name].model
+    return PRESETS[name]
 
 
 def config_differences(a: SparsePoseConfig, b: SparsePoseConfig) -> dict[str, tuple[Any, Any]]:

@@ -235,11 +235,14 @@ def build_encoder(cfg: SparsePoseConfig, load_weights: bool = True) -> nn.Module
         FileNotFoundError: the weights file does not exist.
     """
     if cfg.encoder == "cnn":
-        needs_map = (not cfg.init_only and cfg.refine_features == "encoder") or \
-            cfg.init_tokens == "patches"
+        needs_map = (
+            not cfg.init_only and cfg.refine_features == "encoder"
+        ) or cfg.init_tokens == "patches"
         enc: nn.Module = CNNEncoder(
-            cfg.cnn_channels, cfg.feature_dim if needs_map else 0, cfg.global_dim,
-            in_channels=6 if cfg.encoder_input == "paired" else 3
+            cfg.cnn_channels,
+            cfg.feature_dim if needs_map else 0,
+            cfg.global_dim,
+            in_channels=6 if cfg.encoder_input == "paired" else 3,
         )
         if load_weights and cfg.encoder_weights is not None:
             load_cnn_weights(enc, cfg.encoder_weights)

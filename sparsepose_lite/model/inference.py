@@ -46,7 +46,9 @@ def model_checkpoint(model: SparsePose, **extra: Any) -> dict[str, Any]:
     }
 
 
-def save_model(model: SparsePose, path: str | os.PathLike, half: bool = False, **extra: Any) -> None:
+def save_model(
+    model: SparsePose, path: str | os.PathLike, half: bool = False, **extra: Any
+) -> None:
     """Write :func:`model_checkpoint` to ``path`` atomically (temp file + ``os.replace``).
 
     ``half=True`` stores the floating-point weights as float16 (half the file size, for a
@@ -59,8 +61,9 @@ def save_model(model: SparsePose, path: str | os.PathLike, half: bool = False, *
     try:
         ckpt = model_checkpoint(model, **extra)
         if half:
-            ckpt["state_dict"] = {k: v.half() if v.is_floating_point() else v
-                                  for k, v in ckpt["state_dict"].items()}
+            ckpt["state_dict"] = {
+                k: v.half() if v.is_floating_point() else v for k, v in ckpt["state_dict"].items()
+            }
         torch.save(ckpt, tmp)
         os.replace(tmp, path)
     finally:

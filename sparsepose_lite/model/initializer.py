@@ -87,7 +87,9 @@ class PoseInitializer(nn.Module):
             self.patch_proj = None
 
     def forward(
-        self, global_feats: torch.Tensor, mask: torch.Tensor,
+        self,
+        global_feats: torch.Tensor,
+        mask: torch.Tensor,
         feature_maps: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Initial canonical-frame poses.

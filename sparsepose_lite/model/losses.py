@@ -138,7 +138,11 @@ class AdaptiveRobustLoss(nn.Module):
 
     Args:
         alpha_range: ``(lo, hi)`` inside ``[0, 4]``.
-        scale_init: initial c.
+        scale_init: initial c, or ``"auto"``: c is set to the median of the first residuals
+            :meth:`init_scale_from` sees in training mode (averaged over DDP ranks), once; the
+            flag is a buffer, so a resumed or loaded model is not re-initialised. A fixed c far
+            above the residuals puts every residual in the kernel's quadratic regime, and c
+            moves only about ``lr`` per Adam step in its softplus parametrisation.
         scale_min: smallest c.
 
     >>> loss = AdaptiveRobustLoss()
@@ -150,15 +154,40 @@ class AdaptiveRobustLoss(nn.Module):
     def __init__(
         self,
         alpha_range: tuple[float, float] = (0.001, 1.999),
-        scale_init: float = 1.0,
+        scale_init: float | str = 1.0,
         scale_min: float = 1e-3,
     ) -> None:
         super().__init__()
         self.lo, self.hi = alpha_range
         self.scale_min = scale_min
         self.alpha_latent = nn.Parameter(torch.zeros(()))
-        s0 = max(scale_init - scale_min, 1e-6)
-        self.scale_latent = nn.Parameter(torch.tensor(math.log(math.expm1(s0))))
+        auto = scale_init == "auto"
+        self.scale_latent = nn.Parameter(torch.zeros(()))
+        self._set_scale(1.0 if auto else float(scale_init))
+        self.register_buffer("scale_pending", torch.tensor(auto))
+
+    def _set_scale(self, c: float) -> None:
+        s0 = max(c - self.scale_min, 1e-6)
+        with torch.no_grad():
+            self.scale_latent.fill_(math.log(math.expm1(s0)))
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        # checkpoints from before scale_init="auto" carry no flag: their c is final
+        state_dict.setdefault(prefix + "scale_pending", torch.tensor(False))
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+
+    def init_scale_from(self, x: torch.Tensor) -> None:
+        """With ``scale_init="auto"``, in training mode, the first call sets c to the median of
+        the residuals ``x`` (any shape; pass only real entries). Later calls do nothing."""
+        if not (self.training and bool(self.scale_pending)) or x.numel() == 0:
+            return
+        c = x.detach().abs().median().to(torch.float64).reshape(1)
+        if torch.distributed.is_available() and torch.distributed.is_initialized():
+            c = c.to(self.scale_latent.device, torch.float32)
+            torch.distributed.all_reduce(c)
+            c = c / torch.distributed.get_world_size()
+        self._set_scale(max(float(c), 2 * self.scale_min))
+        self.scale_pending.fill_(False)
 
     @property
     def alpha(self) -> torch.Tensor:
@@ -244,6 +273,9 @@ class SparsePoseLoss(nn.Module):
     def stage_terms(self, R, t, R_gt, t_gt, free) -> tuple[torch.Tensor, torch.Tensor]:
         rot = rotation_residual(R, R_gt, self.cfg.rotation_loss)
         trans = translation_residual(t, t_gt, self.cfg.translation_residual)
+        if self.cfg.robust_loss:  # scale_init="auto": set c from the first residuals
+            self.rot_kernel.init_scale_from(rot[free > 0])
+            self.trans_kernel.init_scale_from(trans[free > 0])
         return masked_mean(self.rot_kernel(rot), free), masked_mean(self.trans_kernel(trans), free)
 
     def forward(

@@ -137,7 +137,8 @@ class SparsePose(nn.Module):
         check_inputs(images, K, mask)
         K = K.to(images.dtype)
         fmap, gvec = self.encode(images, mask)
-        R0, t0, q0 = self.initializer(gvec, mask, fmap if self.cfg.init_tokens == "patches" else None)
+        patches = fmap if self.cfg.init_tokens == "patches" else None
+        R0, t0, q0 = self.initializer(gvec, mask, patches)
         R_list, t_list = [R0], [t0]
         if self.refiner is not None:
             source = images if self.cfg.refine_features == "rgb" else fmap

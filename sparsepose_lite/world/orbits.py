@@ -84,8 +84,9 @@ class Orbit:
         return Orbit(self.K[idx], self.R[idx], self.t[idx], self.image_size, self.fov_deg)
 
 
-def _smooth_noise(rng: np.random.Generator, tau: np.ndarray, n_waves: int = 3,
-                  max_cycles: float = 3.0) -> np.ndarray:
+def _smooth_noise(
+    rng: np.random.Generator, tau: np.ndarray, n_waves: int = 3, max_cycles: float = 3.0
+) -> np.ndarray:
     """A smooth random curve over ``tau`` in [0, 1], roughly in [-1, 1]."""
     out = np.zeros_like(tau)
     for _ in range(n_waves):
@@ -127,14 +128,20 @@ def sample_orbit(seed: int, n_frames: int = 100, image_size=128) -> Orbit:
     target[:, 2] *= 0.5
     roll = np.deg2rad(4.0) * _smooth_noise(rng, tau)
 
-    eye = radius[:, None] * np.stack([np.cos(elevation) * np.cos(azimuth),
-                                      np.cos(elevation) * np.sin(azimuth),
-                                      np.sin(elevation)], 1)
+    eye = radius[:, None] * np.stack(
+        [
+            np.cos(elevation) * np.cos(azimuth),
+            np.cos(elevation) * np.sin(azimuth),
+            np.sin(elevation),
+        ],
+        1,
+    )
     R, _ = look_at(torch.tensor(eye), torch.tensor(target))
     c, s = np.cos(roll), np.sin(roll)
     z, o = np.zeros_like(roll), np.ones_like(roll)
-    R_roll = torch.tensor(np.stack([np.stack([c, -s, z], 1), np.stack([s, c, z], 1),
-                                    np.stack([z, z, o], 1)], 1))
+    R_roll = torch.tensor(
+        np.stack([np.stack([c, -s, z], 1), np.stack([s, c, z], 1), np.stack([z, z, o], 1)], 1)
+    )
     R = R_roll @ R  # roll about the optical axis
     t = -(R @ torch.tensor(eye)[:, :, None])[:, :, 0]
     f = (min(H, W) / 2) / math.tan(math.radians(fov) / 2)

@@ -48,8 +48,9 @@ def main(args: argparse.Namespace) -> int:
         ax.axis("off")
     frames = [int(i * 99 / max(1, args.views)) for i in range(args.views)]
     for i, cat in enumerate(cats):
-        seq = make_sequence(cat, args.seed + i, n_frames=100, image_size=args.size,
-                            background=args.background)
+        seq = make_sequence(
+            cat, args.seed + i, n_frames=100, image_size=args.size, background=args.background
+        )
         out = seq.render(frames, supersample=args.supersample)
         for j in range(args.views):
             ax = axs.flat[i * args.views + j]
@@ -68,8 +69,9 @@ def main(args: argparse.Namespace) -> int:
 if __name__ == "__main__":
     import sys
 
-    _parser = argparse.ArgumentParser(prog="python -m sparsepose_lite.world.preview",
-                                      description=__doc__.split("\n")[0])
+    _parser = argparse.ArgumentParser(
+        prog="python -m sparsepose_lite.world.preview", description=__doc__.split("\n")[0]
+    )
     configure_parser(_parser)
     try:
         sys.exit(main(_parser.parse_args()))

@@ -79,8 +79,13 @@ class Part:
 
     def moved(self, offset=(0.0, 0.0, 0.0), scale: float = 1.0) -> Part:
         """The part scaled about the origin by ``scale``, then translated by ``offset``."""
-        return Part(self.kind, self.center * scale + np.asarray(offset, float), self.axes,
-                    self.size * scale, self.group)
+        return Part(
+            self.kind,
+            self.center * scale + np.asarray(offset, float),
+            self.axes,
+            self.size * scale,
+            self.group,
+        )
 
     def in_group(self, group: int) -> Part:
         """The same part in material group ``group``."""
@@ -170,7 +175,17 @@ def capsule(p0, p1, radius: float) -> list[Part]:
 # Per-primitive table columns (one row per primitive, quadrics first): the world-to-local map,
 # the centre, the quadric's shape terms, texture lengths, and a box flag.
 _A, _C, _Q, _MK, _M2, _RT2, _RB2, _UVL, _HALF, _ISBOX = (
-    slice(0, 9), slice(9, 12), 12, 13, 14, 15, 16, slice(17, 19), slice(19, 22), 22)
+    slice(0, 9),
+    slice(9, 12),
+    12,
+    13,
+    14,
+    15,
+    16,
+    slice(17, 19),
+    slice(19, 22),
+    22,
+)
 _N_COLS = 23
 
 
@@ -210,8 +225,9 @@ class PrimitiveSet:
         return self.table[:, _C]
 
     def to(self, device) -> PrimitiveSet:
-        return PrimitiveSet(self.table.to(device), self.n_quadrics, self.lo.to(device),
-                            self.hi.to(device))
+        return PrimitiveSet(
+            self.table.to(device), self.n_quadrics, self.lo.to(device), self.hi.to(device)
+        )
 
 
 def compile_parts(parts: list[Part], dtype=torch.float32) -> PrimitiveSet:
@@ -247,8 +263,12 @@ def compile_parts(parts: list[Part], dtype=torch.float32) -> PrimitiveSet:
         rows.append(row)
     lo = np.min([p.aabb()[0] for p in parts], axis=0) - 1e-4
     hi = np.max([p.aabb()[1] for p in parts], axis=0) + 1e-4
-    return PrimitiveSet(torch.tensor(np.array(rows), dtype=dtype), len(quad),
-                        torch.tensor(lo, dtype=dtype), torch.tensor(hi, dtype=dtype))
+    return PrimitiveSet(
+        torch.tensor(np.array(rows), dtype=dtype),
+        len(quad),
+        torch.tensor(lo, dtype=dtype),
+        torch.tensor(hi, dtype=dtype),
+    )
 
 
 # ----------------------------------------------------------------------------- intersection
@@ -321,7 +341,7 @@ def _quadric_candidates(tab: torch.Tensor, oT, dT, out: torch.Tensor) -> None:
     no_root = disc.neg_().clamp_min_(0)
     inv_a = a.reciprocal_()
     for k, sgn in enumerate((-1.0, 1.0)):  # both roots: on a cone the first one can lie on
-        s = (sq * sgn - hb).mul_(inv_a)      # the phantom nappe beyond the apex
+        s = (sq * sgn - hb).mul_(inv_a)  # the phantom nappe beyond the apex
         z = oz + s * dz
         _valid(s, no_root + (_EPS - s).clamp_min_(0) + z.abs_().sub_(1).clamp_min_(0), out[k])
     inv_dz = dz.reciprocal()
@@ -361,13 +381,19 @@ def _details(prims: PrimitiveSet, oT, dT, s, idx) -> tuple:
     xw = oT + s * dT
     rel = xw - T[_C]
     A = T[_A]
-    p = torch.stack([A[3 * i] * rel[0] + A[3 * i + 1] * rel[1] + A[3 * i + 2] * rel[2]
-                     for i in range(3)])  # local hit point (3, H)
+    p = torch.stack(
+        [A[3 * i] * rel[0] + A[3 * i + 1] * rel[1] + A[3 * i + 2] * rel[2] for i in range(3)]
+    )  # local hit point (3, H)
     # Quadrics: side normal (x, y, q z - mk), cap normals +-z; side uv (around, along).
     side = which < 2
     top = which == 2
-    n_q = torch.stack([p[0] * side, p[1] * side, torch.where(
-        side, T[_Q] * p[2] - T[_MK], torch.where(top, 1.0, -1.0))])
+    n_q = torch.stack(
+        [
+            p[0] * side,
+            p[1] * side,
+            torch.where(side, T[_Q] * p[2] - T[_MK], torch.where(top, 1.0, -1.0)),
+        ]
+    )
     ang = torch.atan2(p[1], p[0]) * (0.5 / math.pi) + 0.5
     uvl = T[_UVL]
     uv_q = torch.where(side, torch.stack([ang * uvl[0], p[2] * uvl[1]]), p[:2])
@@ -387,14 +413,14 @@ def _details(prims: PrimitiveSet, oT, dT, s, idx) -> tuple:
     uv = torch.where(is_box, torch.stack([u_b, v_b]), uv_q)
     face = torch.where(is_box, face_b, face_q)
     # Normals are covectors: world normal = A^T n_local.
-    n = torch.stack([A[i] * n_loc[0] + A[3 + i] * n_loc[1] + A[6 + i] * n_loc[2]
-                     for i in range(3)])
+    n = torch.stack([A[i] * n_loc[0] + A[3 + i] * n_loc[1] + A[6 + i] * n_loc[2] for i in range(3)])
     n = n * torch.rsqrt((n * n).sum(0).clamp_min(1e-20))
     return prim, face, uv.T, n.T
 
 
-def intersect_rays(prims: PrimitiveSet, oT: torch.Tensor, dT: torch.Tensor,
-                   hits_only: bool = True) -> Hit:
+def intersect_rays(
+    prims: PrimitiveSet, oT: torch.Tensor, dT: torch.Tensor, hits_only: bool = True
+) -> Hit:
     """First hits of rays stored ray-minor, ``oT, dT`` of shape ``(3, M)``.
 
     Args:
@@ -406,9 +432,9 @@ def intersect_rays(prims: PrimitiveSet, oT: torch.Tensor, dT: torch.Tensor,
     Pq, Pb, M = prims.n_quadrics, prims.n_boxes, oT.shape[1]
     cand = torch.empty(4 * Pq + Pb, M, dtype=oT.dtype, device=oT.device)
     if Pq:
-        _quadric_candidates(prims.table[:Pq], oT, dT, cand[:4 * Pq].view(4, Pq, M))
+        _quadric_candidates(prims.table[:Pq], oT, dT, cand[: 4 * Pq].view(4, Pq, M))
     if Pb:
-        _box_candidates(prims.table[Pq:], oT, dT, cand[4 * Pq:])
+        _box_candidates(prims.table[Pq:], oT, dT, cand[4 * Pq :])
     best, idx = _winners(cand)
     hit = best < FAR
     if hits_only:
@@ -434,6 +460,7 @@ def intersect(prims: PrimitiveSet, o: torch.Tensor, d: torch.Tensor) -> Hit:
         A :class:`Hit` of all ``M`` rays (``s = inf`` where missed).
     """
     if o.ndim != 2 or o.shape[-1] != 3 or d.shape != o.shape:
-        raise ValueError(f"intersect: expected o, d of shape (M, 3), got {tuple(o.shape)}, "
-                         f"{tuple(d.shape)}")
+        raise ValueError(
+            f"intersect: expected o, d of shape (M, 3), got {tuple(o.shape)}, {tuple(d.shape)}"
+        )
     return intersect_rays(prims, o.T.contiguous(), d.T.contiguous(), hits_only=False)

@@ -70,8 +70,9 @@ def _shade_object(scene: Scene, hit, level: int) -> torch.Tensor:
 
 def _render_rays(scene: Scene, oT, dT, levels, screen=None):
     """Colour ``(N, 3)``, object mask ``(N,)`` and depth ``(N,)`` of rays ``oT, dT (3, N)``."""
-    rgb, depth = shade_background(scene.surroundings, oT, dT, scene.light, scene.ambient,
-                                  levels, screen)
+    rgb, depth = shade_background(
+        scene.surroundings, oT, dT, scene.light, scene.ambient, levels, screen
+    )
     mask = torch.zeros(oT.shape[1], dtype=torch.bool, device=oT.device)
     # Cull: only rays through the object's bounding box meet the primitives (slab test).
     pr = scene.prims
@@ -125,8 +126,15 @@ def _check_cameras(K, R, t):
     return K.float(), R.to(dev).float(), t.to(dev).float()
 
 
-def render(scene: Scene, K: torch.Tensor, R: torch.Tensor, t: torch.Tensor, image_size,
-           supersample: int = 1, frame_ids: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+def render(
+    scene: Scene,
+    K: torch.Tensor,
+    R: torch.Tensor,
+    t: torch.Tensor,
+    image_size,
+    supersample: int = 1,
+    frame_ids: torch.Tensor | None = None,
+) -> dict[str, torch.Tensor]:
     """Render ``F`` views of a scene.
 
     Args:
@@ -167,8 +175,11 @@ def render(scene: Scene, K: torch.Tensor, R: torch.Tensor, t: torch.Tensor, imag
         centers = -(Rt @ t[:, :, None])[:, :, 0]
         levels = _levels(scene, K, centers, 1)
         HW = Hs * Ws
-        vv, uu = torch.meshgrid(torch.arange(Hs, device=dev, dtype=torch.float32),
-                                torch.arange(Ws, device=dev, dtype=torch.float32), indexing="ij")
+        vv, uu = torch.meshgrid(
+            torch.arange(Hs, device=dev, dtype=torch.float32),
+            torch.arange(Ws, device=dev, dtype=torch.float32),
+            indexing="ij",
+        )
         pixT = torch.stack([uu.reshape(-1), vv.reshape(-1), torch.ones(HW, device=dev)])
         rgb = torch.empty(Fn, 3, HW, device=dev)
         mask = torch.empty(Fn, 1, HW, dtype=torch.bool, device=dev)

@@ -81,9 +81,16 @@ class Scene:
 
     def to(self, device) -> Scene:
         """The scene with its tensors on ``device`` (textures move lazily, cached)."""
-        return Scene(self.category, self.seed, self.split, self.prims.to(device),
-                     self.materials.to(device), self.surroundings, self.light.to(device),
-                     self.ambient)
+        return Scene(
+            self.category,
+            self.seed,
+            self.split,
+            self.prims.to(device),
+            self.materials.to(device),
+            self.surroundings,
+            self.light.to(device),
+            self.ambient,
+        )
 
 
 def scene_rng(category: str, seed: int, salt: str = "scene") -> np.random.Generator:
@@ -97,8 +104,9 @@ def _split_of(category: str) -> str:
         return "train"
     if category in TEST_CATEGORIES:
         return "test"
-    raise ValueError(f"unknown category {category!r}; expected one of "
-                     f"{TRAIN_CATEGORIES + TEST_CATEGORIES}")
+    raise ValueError(
+        f"unknown category {category!r}; expected one of {TRAIN_CATEGORIES + TEST_CATEGORIES}"
+    )
 
 
 def sample_scene(category: str, seed: int, background: str = "world") -> Scene:
@@ -122,9 +130,14 @@ def sample_scene(category: str, seed: int, background: str = "world") -> Scene:
     return scene_from_parts(parts, rng, split, background, category=category, seed=seed)
 
 
-def scene_from_parts(parts: list[Part], rng: np.random.Generator, split: str = "train",
-                     background: str = "world", category: str = "custom",
-                     seed: int = 0) -> Scene:
+def scene_from_parts(
+    parts: list[Part],
+    rng: np.random.Generator,
+    split: str = "train",
+    background: str = "world",
+    category: str = "custom",
+    seed: int = 0,
+) -> Scene:
     """A scene around given parts (used as they are: no rescaling), with random materials.
 
     The ground plane is put at the parts' lowest point. Handy for custom objects and for
@@ -150,10 +163,12 @@ def scene_from_parts(parts: list[Part], rng: np.random.Generator, split: str = "
     mat_mix = rng.uniform(0.0, 0.6, n_mat) * (rng.uniform(size=n_mat) < 0.6)
     mat_scale = rng.uniform(0.5, 0.9, n_mat)
     group_mat = rng.permutation(n_mat)  # distinct groups get distinct materials first
-    which = np.array([group_mat[p.group % n_mat] if p.group >= 0 else rng.integers(n_mat)
-                      for p in order])
-    table = np.concatenate([mat_layers[which, None], mat_scale[which, None], mat_tint[which],
-                            mat_mix[which, None]], 1)
+    which = np.array(
+        [group_mat[p.group % n_mat] if p.group >= 0 else rng.integers(n_mat) for p in order]
+    )
+    table = np.concatenate(
+        [mat_layers[which, None], mat_scale[which, None], mat_tint[which], mat_mix[which, None]], 1
+    )
     materials = Materials(
         table=torch.tensor(table, dtype=torch.float32),
         offset=torch.tensor(rng.uniform(0, 1, (P, N_FACES, 2)), dtype=torch.float32),
@@ -162,10 +177,21 @@ def scene_from_parts(parts: list[Part], rng: np.random.Generator, split: str = "
     light = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     extent = hi - lo
     surroundings = sample_surroundings(
-        rng, split, ground_z=float(lo[2]), background=background,
-        footprint=0.5 * float(np.hypot(extent[0], extent[1])), light_dir=light,
-        exclude=mat_layers)
-    return Scene(category=category, seed=int(seed), split=split, prims=prims,
-                 materials=materials, surroundings=surroundings,
-                 light=torch.tensor(light, dtype=torch.float32),
-                 ambient=float(rng.uniform(0.4, 0.55)))
+        rng,
+        split,
+        ground_z=float(lo[2]),
+        background=background,
+        footprint=0.5 * float(np.hypot(extent[0], extent[1])),
+        light_dir=light,
+        exclude=mat_layers,
+    )
+    return Scene(
+        category=category,
+        seed=int(seed),
+        split=split,
+        prims=prims,
+        materials=materials,
+        surroundings=surroundings,
+        light=torch.tensor(light, dtype=torch.float32),
+        ambient=float(rng.uniform(0.4, 0.55)),
+    )

@@ -49,12 +49,16 @@ class Sequence:
             return orbit
         idx = torch.as_tensor(frame_indices, dtype=torch.long).reshape(-1)
         if idx.numel() and (idx.min() < 0 or idx.max() >= self.n_frames):
-            raise ValueError(f"frame indices must be in [0, {self.n_frames}), got "
-                             f"{idx.tolist()}")
+            raise ValueError(f"frame indices must be in [0, {self.n_frames}), got {idx.tolist()}")
         return orbit.subset(idx)
 
-    def render(self, frame_indices=None, image_size=None, supersample: int = 1,
-               device: str | torch.device = "cpu") -> dict[str, torch.Tensor]:
+    def render(
+        self,
+        frame_indices=None,
+        image_size=None,
+        supersample: int = 1,
+        device: str | torch.device = "cpu",
+    ) -> dict[str, torch.Tensor]:
         """Render some frames.
 
         Args:
@@ -70,16 +74,21 @@ class Sequence:
         """
         size = self.image_size if image_size is None else image_hw(image_size)
         cams = self.cameras(frame_indices, size)
-        idx = (torch.arange(self.n_frames) if frame_indices is None
-               else torch.as_tensor(frame_indices, dtype=torch.long).reshape(-1))
-        out = render(self.scene, cams.K.to(device), cams.R, cams.t, size, supersample,
-                     frame_ids=idx)
+        idx = (
+            torch.arange(self.n_frames)
+            if frame_indices is None
+            else torch.as_tensor(frame_indices, dtype=torch.long).reshape(-1)
+        )
+        out = render(
+            self.scene, cams.K.to(device), cams.R, cams.t, size, supersample, frame_ids=idx
+        )
         out.update(K=cams.K, R=cams.R, t=cams.t, frame_indices=idx)
         return out
 
 
-def make_sequence(category: str, seed: int, n_frames: int = 100, image_size=128,
-                  background: str = "world") -> Sequence:
+def make_sequence(
+    category: str, seed: int, n_frames: int = 100, image_size=128, background: str = "world"
+) -> Sequence:
     """Draw the scene and orbit of one sequence (nothing is rendered yet).
 
     Args:

@@ -72,9 +72,15 @@ class Surroundings:
     seed: int
 
 
-def sample_surroundings(rng: np.random.Generator, split: str, ground_z: float,
-                        background: str = "world", footprint: float = 0.4,
-                        light_dir: np.ndarray | None = None, exclude=()) -> Surroundings:
+def sample_surroundings(
+    rng: np.random.Generator,
+    split: str,
+    ground_z: float,
+    background: str = "world",
+    footprint: float = 0.4,
+    light_dir: np.ndarray | None = None,
+    exclude=(),
+) -> Surroundings:
     """Draw the surroundings of one sequence.
 
     Args:
@@ -97,14 +103,21 @@ def sample_surroundings(rng: np.random.Generator, split: str, ground_z: float,
     light = np.array([0.3, 0.2, 1.0]) if light_dir is None else np.asarray(light_dir)
     shadow = -light[:2] / max(light[2], 0.3) * 0.15 * footprint
     return Surroundings(
-        background=background, split=split, ground_z=float(ground_z),
-        ground_layer=ground_layer, ground_offset=rng.uniform(0, 1, 2),
-        ground_scale=float(rng.uniform(0.12, 0.3)), ground_angle=float(rng.uniform(0, 2 * np.pi)),
-        radius=float(rng.uniform(6.0, 10.0)), panel_layers=np.asarray(panels, np.int64),
-        panel_phase=float(rng.uniform()), band=(float(rng.uniform(-0.25, -0.1)),
-                                                float(rng.uniform(0.45, 0.7))),
-        sky=rng.uniform(0.55, 0.95, 3), backdrop_gain=float(rng.uniform(0.75, 1.0)),
-        shadow_center=shadow, shadow_sigma=float(footprint * rng.uniform(0.9, 1.3)),
+        background=background,
+        split=split,
+        ground_z=float(ground_z),
+        ground_layer=ground_layer,
+        ground_offset=rng.uniform(0, 1, 2),
+        ground_scale=float(rng.uniform(0.12, 0.3)),
+        ground_angle=float(rng.uniform(0, 2 * np.pi)),
+        radius=float(rng.uniform(6.0, 10.0)),
+        panel_layers=np.asarray(panels, np.int64),
+        panel_phase=float(rng.uniform()),
+        band=(float(rng.uniform(-0.25, -0.1)), float(rng.uniform(0.45, 0.7))),
+        sky=rng.uniform(0.55, 0.95, 3),
+        backdrop_gain=float(rng.uniform(0.75, 1.0)),
+        shadow_center=shadow,
+        shadow_sigma=float(footprint * rng.uniform(0.9, 1.3)),
         shadow_strength=float(rng.uniform(0.35, 0.55)),
         plain_color=rng.uniform(0.2, 0.8) * np.ones(3) + rng.uniform(-0.1, 0.1, 3),
         seed=int(rng.integers(2**31)),
@@ -119,9 +132,15 @@ def _random_backgrounds(surr: Surroundings, frame_ids: torch.Tensor, device, dty
     return layer, par[:, :2] * 0.5, 0.4 + 0.6 * par[:, 2]
 
 
-def shade_background(surr: Surroundings, oT: torch.Tensor, dT: torch.Tensor,
-                     light: torch.Tensor, ambient: float, levels: dict[str, int],
-                     screen=None):
+def shade_background(
+    surr: Surroundings,
+    oT: torch.Tensor,
+    dT: torch.Tensor,
+    light: torch.Tensor,
+    ambient: float,
+    levels: dict[str, int],
+    screen=None,
+):
     """Colour and depth of the surroundings along ``N`` rays (stored ray-minor).
 
     Args:
@@ -145,8 +164,10 @@ def shade_background(surr: Surroundings, oT: torch.Tensor, dT: torch.Tensor,
         uv = pix * scale[frame, None] + off[frame]
         atlas = texture_bank(surr.split, levels["screen"], dev)
         uv = uv.T.contiguous()
-        return (sample_bank(atlas, layer[frame], uv[0], uv[1]),
-                torch.zeros(N, dtype=dt, device=dev))
+        return (
+            sample_bank(atlas, layer[frame], uv[0], uv[1]),
+            torch.zeros(N, dtype=dt, device=dev),
+        )
 
     # Ground plane z = ground_z (the camera is above it) and the backdrop sphere (from inside).
     # Float arithmetic only (no masks): both are computed for every ray, then blended with
@@ -175,8 +196,9 @@ def shade_background(surr: Surroundings, oT: torch.Tensor, dT: torch.Tensor,
     u_b, v_b = az - az_floor, (1.0 - v).clamp_(0, 1)
     layer = panel_layer + (surr.ground_layer - panel_layer) * g
     level = max(levels["ground"], levels["backdrop"])
-    alb = sample_bank(texture_bank(surr.split, level, dev), layer, u_b + (u_g - u_b) * g,
-                      v_b + (v_g - v_b) * g)
+    alb = sample_bank(
+        texture_bank(surr.split, level, dev), layer, u_b + (u_g - u_b) * g, v_b + (v_g - v_b) * g
+    )
 
     cx, cy = surr.shadow_center
     x0, y0 = x - cx, y - cy

@@ -39,10 +39,27 @@ __all__ = [
 ]
 
 # skimage.data images that ship with scikit-image (no download). `cat` is `chelsea`, left out.
-TRAIN_PHOTOS = ("astronaut", "coffee", "rocket", "brick", "grass", "camera", "coins",
-                "hubble_deep_field", "page")
-TEST_PHOTOS = ("chelsea", "gravel", "immunohistochemistry", "moon", "retina",
-               "stereo_motorcycle", "text", "cell")
+TRAIN_PHOTOS = (
+    "astronaut",
+    "coffee",
+    "rocket",
+    "brick",
+    "grass",
+    "camera",
+    "coins",
+    "hubble_deep_field",
+    "page",
+)
+TEST_PHOTOS = (
+    "chelsea",
+    "gravel",
+    "immunohistochemistry",
+    "moon",
+    "retina",
+    "stereo_motorcycle",
+    "text",
+    "cell",
+)
 TRAIN_PATTERNS = ("fbm", "voronoi", "woodgrain", "blobs")
 TEST_PATTERNS = ("marble", "rectangles", "cracks")
 BASE = 512  # resolution of the finest level
@@ -65,8 +82,9 @@ def n_layers(split: str) -> int:
 # ----------------------------------------------------------------------------- sources
 
 
-def _palette(rng: np.random.Generator, n: int = 3, saturation=(0.35, 0.9),
-             ramp: bool = False) -> np.ndarray:
+def _palette(
+    rng: np.random.Generator, n: int = 3, saturation=(0.35, 0.9), ramp: bool = False
+) -> np.ndarray:
     """``(n, 3)`` random colours (HSV); ``ramp``: a dark-to-light ramp of related hues."""
     if ramp:
         h = (rng.uniform() + np.linspace(0, rng.uniform(-0.3, 0.3), n)) % 1.0
@@ -78,8 +96,13 @@ def _palette(rng: np.random.Generator, n: int = 3, saturation=(0.35, 0.9),
     i = np.floor(h * 6).astype(int) % 6
     f = h * 6 - np.floor(h * 6)
     p, q, t = v * (1 - s), v * (1 - f * s), v * (1 - (1 - f) * s)
-    table = np.stack([np.stack(x, 1) for x in ((v, t, p), (q, v, p), (p, v, t), (p, q, v),
-                                                (t, p, v), (v, p, q))], 0)
+    table = np.stack(
+        [
+            np.stack(x, 1)
+            for x in ((v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q))
+        ],
+        0,
+    )
     return table[i, np.arange(n)]
 
 
@@ -101,7 +124,7 @@ def _fbm(rng: np.random.Generator, size: int, octaves: int = 6, base: int = 4) -
         grid = torch.from_numpy(rng.uniform(-1, 1, (1, 1, g + 3, g + 3)).astype(np.float32))
         up = F.interpolate(grid, scale_factor=size / g, mode="bicubic", align_corners=False)
         off = (up.shape[-1] - size) // 2
-        out += amp * up[..., off:off + size, off:off + size]
+        out += amp * up[..., off : off + size, off : off + size]
         total += amp
         amp *= 0.55
     x = (out[0, 0] / total).numpy()
@@ -129,8 +152,11 @@ def _pattern(name: str, size: int, seed: int) -> np.ndarray:
         d = torch.cdist(pix, sites)
         d2, idx = d.topk(2, dim=1, largest=False)
         edge = ((d2[:, 1] - d2[:, 0]) * size).clamp(0, 3).numpy().reshape(size, size) / 3
-        cols = _palette(rng, n_sites) if name == "voronoi" else _colormap(
-            rng.uniform(0, 1, (n_sites, 1)), _palette(rng, 2))[:, 0]
+        cols = (
+            _palette(rng, n_sites)
+            if name == "voronoi"
+            else _colormap(rng.uniform(0, 1, (n_sites, 1)), _palette(rng, 2))[:, 0]
+        )
         img = cols[idx[:, 0].numpy()].reshape(size, size, 3)
         img = img * (0.75 + 0.25 * _fbm(rng, size, base=16))[..., None]
         return img * (0.3 + 0.7 * edge[..., None])
@@ -157,7 +183,7 @@ def _square(img: np.ndarray, size: int) -> np.ndarray:
     h, w = img.shape[:2]
     s = min(h, w)
     y0, x0 = (h - s) // 2, (w - s) // 2
-    img = img[y0:y0 + s, x0:x0 + s]
+    img = img[y0 : y0 + s, x0 : x0 + s]
     return resize(img, (size, size), anti_aliasing=s > size, preserve_range=True)
 
 
@@ -237,8 +263,9 @@ def pick_level(texels_needed: float) -> int:
     return LEVELS[0]
 
 
-def sample_bank(atlas: torch.Tensor, layer: torch.Tensor, u: torch.Tensor,
-                v: torch.Tensor) -> torch.Tensor:
+def sample_bank(
+    atlas: torch.Tensor, layer: torch.Tensor, u: torch.Tensor, v: torch.Tensor
+) -> torch.Tensor:
     """Bilinear texture lookup of ``M`` points.
 
     Args:
@@ -257,6 +284,7 @@ def sample_bank(atlas: torch.Tensor, layer: torch.Tensor, u: torch.Tensor,
     half = 0.5 / S
     v = v.clamp_(half, 1.0 - half)  # never blend with the neighbouring layer
     grid = torch.stack([u * 2.0 - 1.0, (layer.to(u.dtype) + v) * (2.0 / L) - 1.0], -1)
-    out = F.grid_sample(atlas, grid.view(1, 1, -1, 2), mode="bilinear", padding_mode="border",
-                        align_corners=False)
+    out = F.grid_sample(
+        atlas, grid.view(1, 1, -1, 2), mode="bilinear", padding_mode="border", align_corners=False
+    )
     return out[0, :, 0].T

@@ -6,6 +6,7 @@ from sparsepose_lite.model.config import (
     config_differences,
     get_preset,
 )
+from sparsepose_lite.train import get_run_preset
 
 
 def test_round_trip_and_replace():
@@ -20,8 +21,7 @@ def test_round_trip_and_replace():
 
 
 def test_paper_preset_is_the_papers_table():
-    p = get_preset("paper", train=True)
-    m, t = p.model, p.train
+    m, t = get_preset("paper"), get_run_preset("paper")
     assert (m.encoder, m.dino_arch, m.freeze_encoder) == ("dino", "vit_base_patch8_224", True)
     assert (m.init_heads, m.refine_heads) == (8, 2)
     assert (m.init_ff_dim, m.refine_ff_dim) == (2048, 2048)
@@ -33,7 +33,8 @@ def test_paper_preset_is_the_papers_table():
     )
     assert (m.refine_steps, m.n_points, m.point_dim) == (10, 1000, 32)
     assert (t.steps, t.lr, t.lr_decay_step, t.lr_decay_factor) == (500_000, 1e-4, 250_000, 10.0)
-    assert (t.min_views, t.max_views, t.sequences_per_step, t.optimizer) == (3, 9, 1, "adam")
+    assert (t.views, t.batch_size, t.image_size, t.curriculum) == ((3, 9), 1, 224, ())
+    assert t.model_preset == "paper"
 
 
 def test_presets_valid_and_unknown_names():

@@ -166,3 +166,38 @@ def test_gradient_finite_for_large_residuals_at_every_alpha():
             x = torch.tensor([1.0, 10.0, 14.0, 100.0, 1e4], dtype=dtype, requires_grad=True)
             general_robust_loss(x, alpha, 1.0).sum().backward()
             assert torch.isfinite(x.grad).all(), (dtype, alpha, x.grad)
+
+
+def test_auto_scale_starts_at_the_median_residual_once():
+    loss = AdaptiveRobustLoss(scale_init="auto")
+    assert bool(loss.scale_pending) and float(loss.scale) == pytest.approx(1.0)
+    loss.eval()
+    loss.init_scale_from(torch.tensor([0.1, 0.2, 0.3]))  # not in eval mode
+    assert float(loss.scale) == pytest.approx(1.0)
+    loss.train()
+    loss.init_scale_from(torch.tensor([0.1, -0.2, 0.3]))  # median of |x|
+    assert float(loss.scale) == pytest.approx(0.2, rel=1e-5) and not bool(loss.scale_pending)
+    loss.init_scale_from(torch.tensor([5.0, 5.0]))  # only the first call counts
+    assert float(loss.scale) == pytest.approx(0.2, rel=1e-5)
+    # the flag travels with the state: a loaded model keeps its c
+    fresh = AdaptiveRobustLoss(scale_init="auto")
+    fresh.load_state_dict(loss.state_dict())
+    fresh.train()
+    fresh.init_scale_from(torch.tensor([3.0]))
+    assert float(fresh.scale) == pytest.approx(0.2, rel=1e-5)
+    # a state dict from before the flag existed loads as already initialised
+    old = {k: v for k, v in loss.state_dict().items() if k != "scale_pending"}
+    fresh = AdaptiveRobustLoss(scale_init="auto")
+    fresh.load_state_dict(old)
+    assert not bool(fresh.scale_pending)
+
+
+def test_pose_loss_auto_scale_is_the_median_first_residual(batch):
+    loss_fn = SparsePoseLoss(tiny_config(robust_scale_init="auto"))
+    loss_fn.train()
+    t_pred = batch["t"] + torch.tensor([0.0, 0.3, 0.4])  # every real camera off by 0.5
+    loss_fn(_out_from(batch["R"], t_pred), batch)
+    # c of the translation kernel: the squared residual, 0.25
+    assert float(loss_fn.trans_kernel.scale) == pytest.approx(0.25, rel=1e-4)
+    with pytest.raises(ValueError, match="robust_scale_init must be 'auto' or a number"):
+        tiny_config(robust_scale_init="median")

@@ -167,7 +167,8 @@ def test_patch_tokens_initializer_runs_masks_and_trains():
     mask = torch.tensor([[True] * 4, [True, True, True, False]])
     out = model(images, K, mask, generator=torch.Generator().manual_seed(0))
     # the padded view changes nothing for the real ones of sequence 1
-    out3 = model(images[1:, :3], K[1:, :3], mask[1:, :3], generator=torch.Generator().manual_seed(0))
+    gen = torch.Generator().manual_seed(0)
+    out3 = model(images[1:, :3], K[1:, :3], mask[1:, :3], generator=gen)
     assert torch.allclose(out["R_init"][1, :3], out3["R_init"][0], atol=1e-5)
     # patch embedding and projection get gradients
     out["R_init"].sum().backward()

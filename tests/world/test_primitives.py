@@ -24,13 +24,19 @@ from sparsepose_lite.world.primitives import (
 
 
 def cast(parts, o, d):
-    return intersect(compile_parts(parts), torch.tensor(o, dtype=torch.float32),
-                     torch.tensor(d, dtype=torch.float32))
+    return intersect(
+        compile_parts(parts),
+        torch.tensor(o, dtype=torch.float32),
+        torch.tensor(d, dtype=torch.float32),
+    )
 
 
 def test_sphere_hand_computed():
-    hit = cast([sphere([0, 0, 0], 0.5)], [[0, 0, 3.0], [0.3, 0, 3.0], [2, 2, 3.0]],
-               [[0, 0, -1.0], [0, 0, -2.0], [0, 0, -1.0]])
+    hit = cast(
+        [sphere([0, 0, 0], 0.5)],
+        [[0, 0, 3.0], [0.3, 0, 3.0], [2, 2, 3.0]],
+        [[0, 0, -1.0], [0, 0, -2.0], [0, 0, -1.0]],
+    )
     assert hit.s[0].item() == pytest.approx(2.5, abs=1e-6)
     # s is in units of |d|: z = 3 - 2 s = sqrt(0.25 - 0.09) = 0.4
     assert hit.s[1].item() == pytest.approx((3 - 0.4) / 2, abs=1e-6)
@@ -47,8 +53,9 @@ def test_cylinder_side_and_caps():
     assert hit.s[:4].tolist() == pytest.approx([1.75, 2.0, 3.0, 2.0], abs=1e-6)
     assert math.isinf(hit.s[4].item())  # outside the radius, parallel to the axis
     assert hit.face[:4].tolist() == [0, 1, 2, 1]  # side, top, bottom, top
-    assert torch.allclose(hit.normal[:3], torch.tensor([[1, 0, 0], [0, 0, 1], [0, 0, -1.0]]),
-                          atol=1e-6)
+    assert torch.allclose(
+        hit.normal[:3], torch.tensor([[1, 0, 0], [0, 0, 1], [0, 0, -1.0]]), atol=1e-6
+    )
 
 
 def test_cone_far_nappe_and_frustum():
@@ -75,8 +82,11 @@ def test_box_faces_and_rotation():
 
 
 def test_union_takes_nearest_and_parallel_rays_are_safe():
-    parts = [sphere([0, 0, 0], 0.5), box([0, 0, 0.8], [0.2, 0.2, 0.2]),
-             cylinder([0, 0, -1], [0, 0, 2], 0.05)]
+    parts = [
+        sphere([0, 0, 0], 0.5),
+        box([0, 0, 0.8], [0.2, 0.2, 0.2]),
+        cylinder([0, 0, -1], [0, 0, 2], 0.05),
+    ]
     o = [[0, 0, 3.0], [0.1, 0.1, 3.0], [3, 0, 0.8], [0.6, 0.6, 3]]
     d = [[0, 0, -1.0], [0, 0, -1.0], [-1, 0, 0], [0, 0, -1.0]]  # exactly axis-parallel rays
     hit = cast(parts, o, d)
@@ -90,9 +100,11 @@ def test_hits_lie_on_surfaces_and_face_the_ray(seed):
     """Random rays at random oriented primitives: hit points satisfy the implicit surface."""
     rng = np.random.default_rng(seed)
     axes = rotation_about(rng.normal(size=3), rng.uniform(0, np.pi))
-    parts = [ellipsoid([0.1, 0, 0], [0.5, 0.3, 0.2], axes), cone([0, 0, -0.3], [0.2, 0.1, 0.4],
-                                                                 0.3, 0.1),
-             box([0, 0.2, 0], [0.3, 0.2, 0.1], axes)] + capsule([0, 0, 0], [0.3, 0, 0.3], 0.1)
+    parts = [
+        ellipsoid([0.1, 0, 0], [0.5, 0.3, 0.2], axes),
+        cone([0, 0, -0.3], [0.2, 0.1, 0.4], 0.3, 0.1),
+        box([0, 0.2, 0], [0.3, 0.2, 0.1], axes),
+    ] + capsule([0, 0, 0], [0.3, 0, 0.3], 0.1)
     prims = compile_parts(parts)
     n = 4000
     eye = rng.normal(size=(n, 3))
@@ -141,8 +153,9 @@ def test_aabb_is_exact():
         o[:, others[0]], o[:, others[1]], o[:, ax] = u.ravel(), v.ravel(), -3
         d = np.zeros_like(o)
         d[:, ax] = 1
-        h = intersect(prims, torch.tensor(o, dtype=torch.float32),
-                      torch.tensor(d, dtype=torch.float32))
+        h = intersect(
+            prims, torch.tensor(o, dtype=torch.float32), torch.tensor(d, dtype=torch.float32)
+        )
         m = torch.isfinite(h.s)
         pts.append((torch.tensor(o) + h.s[:, None].double() * torch.tensor(d))[m])
     pts = torch.cat(pts).numpy()

@@ -8,8 +8,18 @@ from sparsepose_lite.world import make_sequence, render
 
 
 def test_public_api():
-    for name in ("CATEGORIES", "TRAIN_CATEGORIES", "TEST_CATEGORIES", "sample_scene",
-                 "sample_orbit", "render", "make_sequence", "Sequence", "Orbit", "Scene"):
+    for name in (
+        "CATEGORIES",
+        "TRAIN_CATEGORIES",
+        "TEST_CATEGORIES",
+        "sample_scene",
+        "sample_orbit",
+        "render",
+        "make_sequence",
+        "Sequence",
+        "Orbit",
+        "Scene",
+    ):
         assert hasattr(world, name)
 
 
