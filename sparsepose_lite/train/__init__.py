@@ -1,0 +1,69 @@
+"""Training: ``sparsepose-lite train``, on a CPU by default, on GPUs through ``torchrun`` + DDP.
+
+One run writes, under ``--out RUN``::
+
+    config.json        the run config (model config, optimisation, data, curriculum)
+    checkpoint.pt      the latest state: model, optimizer, scheduler, step, RNG states
+                       (written atomically; ``--resume`` continues from it)
+    model.pt           the latest model alone (what ``load_model`` and ``evaluate`` read)
+    metrics.csv        held-out evaluation every ``eval_every`` steps (RRA@15, CC@0.2, ...)
+    learning_curve.png held-out RRA@15 against training time
+    train_log.csv      training loss every ``log_every`` steps
+
+The loop is the paper's: Adam, lr 1e-4 decayed once by 10x, C drawn uniformly in [3, 9] per
+batch, the loss on the initial estimate and on the last refinement step. Aids to learning that
+are *departures* from the paper are switches of :class:`RunConfig`, each off in the ``paper``
+preset: a curriculum over the baseline (``curriculum``: frames drawn from a window of the orbit
+that widens with the steps) and auxiliary losses (see :mod:`sparsepose_lite.model`).
+
+Multi-GPU / multi-node: ``torchrun --nproc_per_node N -m sparsepose_lite.cli train ...``. Each
+rank draws its own sequences (the seed is offset by the rank), gradients are averaged by
+DistributedDataParallel, only rank 0 writes files. On a CPU the ``gloo`` backend is used, which
+is how the tests check it.
+
+The package, bottom to top: :mod:`.config` (the run config, presets, curriculum), :mod:`.monitor`
+(held-out evaluation and the learning curve), :mod:`.loop` (the loop) and :mod:`.cli`.
+"""
+
+from .cli import config_from_args, configure_parser, main
+from .config import (
+    RUN_PRESETS,
+    RUN_VERSION,
+    RunConfig,
+    frame_window_at,
+    get_run_preset,
+    parse_curriculum,
+    widest_window,
+    window_label,
+)
+from .loop import (
+    NonFiniteLossError,
+    append_csv,
+    atomic_torch_save,
+    atomic_write_text,
+    to_model_batch,
+    train,
+)
+from .monitor import evaluate_model, plot_learning_curve
+
+__all__ = [
+    "RUN_PRESETS",
+    "RUN_VERSION",
+    "NonFiniteLossError",
+    "RunConfig",
+    "append_csv",
+    "atomic_torch_save",
+    "atomic_write_text",
+    "config_from_args",
+    "configure_parser",
+    "evaluate_model",
+    "frame_window_at",
+    "get_run_preset",
+    "main",
+    "parse_curriculum",
+    "plot_learning_curve",
+    "to_model_batch",
+    "train",
+    "widest_window",
+    "window_label",
+]

@@ -1,0 +1,149 @@
+"""``sparsepose-lite train``: the command line and its mapping onto :class:`RunConfig`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from .config import RUN_PRESETS, RunConfig, get_run_preset, parse_curriculum
+from .loop import train
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    src = p.add_mutually_exclusive_group()
+    src.add_argument(
+        "--data", help="a CO3D-format root (this world's `generate` output or real CO3D)"
+    )
+    src.add_argument(
+        "--on-the-fly",
+        action="store_true",
+        help="render training data from the synthetic world in memory (default)",
+    )
+    p.add_argument(
+        "--preset",
+        default="quick",
+        choices=sorted(RUN_PRESETS),
+        help="quick: ~10 CPU minutes; cpu: a longer CPU run; paper: the paper's table",
+    )
+    p.add_argument("--out", required=True, help="run folder (checkpoints, metrics, plots)")
+    p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--steps", type=int, help="override the preset's number of steps")
+    p.add_argument("--batch-size", type=int, help="sequences per step (per process)")
+    p.add_argument("--lr", type=float)
+    p.add_argument("--seed", type=int)
+    p.add_argument(
+        "--curriculum",
+        metavar="STEP:WINDOW,...",
+        help="frame windows by step, e.g. '0:15,1000:40,2000:0' (0 = whole orbit); "
+        "W1+W2 mixes windows, one drawn per sequence, e.g. '0:6,1000:6+40+0'; "
+        "'none' trains on the whole orbit from the start (the paper)",
+    )
+    p.add_argument("--views", metavar="LO-HI", help="range of C per sequence, e.g. 3-9")
+    p.add_argument(
+        "--encoder",
+        metavar="PATH",
+        help="start from this pretrained encoder file (sparsepose-lite pretrain-encoder), frozen",
+    )
+    p.add_argument(
+        "--init-from",
+        metavar="MODEL",
+        help="start from the weights of this model.pt (same model config; fine-tuning)",
+    )
+    p.add_argument(
+        "--max-minutes",
+        type=float,
+        help="stop after this many minutes with a checkpoint (continue with --resume)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a model config field, e.g. --set n_points=64 (repeatable)",
+    )
+    p.add_argument("--no-progress", action="store_true")
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def config_from_args(args: argparse.Namespace) -> RunConfig:
+    over: dict[str, Any] = {}
+    if args.data:
+        if not Path(args.data).is_dir():
+            raise FileNotFoundError(f"--data {args.data}: no such folder")
+        over["data"] = str(args.data)
+    for name, key in (
+        ("steps", "steps"),
+        ("batch_size", "batch_size"),
+        ("lr", "lr"),
+        ("seed", "seed"),
+    ):
+        if getattr(args, name) is not None:
+            over[key] = getattr(args, name)
+    if getattr(args, "curriculum", None):
+        over["curriculum"] = parse_curriculum(args.curriculum)
+    if getattr(args, "views", None):
+        try:
+            lo, hi = (int(v) for v in args.views.split("-"))
+        except ValueError:
+            raise ValueError(f"--views {args.views!r}: expected LO-HI, e.g. 3-9") from None
+        if not 2 <= lo <= hi:
+            raise ValueError(f"--views {args.views!r}: need 2 <= LO <= HI")
+        over["views"] = (lo, hi)
+    if getattr(args, "init_from", None):
+        if not Path(args.init_from).is_file():
+            raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
+        over["init_from"] = str(args.init_from)
+    mo: dict[str, Any] = {}
+    if getattr(args, "encoder", None):
+        if not Path(args.encoder).is_file():
+            raise FileNotFoundError(f"--encoder {args.encoder}: no such file")
+        mo.update(encoder_weights=str(args.encoder), freeze_encoder=True)
+    if args.set:
+        for item in args.set:
+            if "=" not in item:
+                raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
+            k, v = item.split("=", 1)
+            mo[k.strip()] = _parse_value(v)
+    if mo:
+        over["model_overrides"] = mo
+    preset = get_run_preset(args.preset)
+    cfg = get_run_preset(args.preset, **over)
+    if cfg.steps != preset.steps:  # keep the decay (and the curriculum) at the same fraction
+        frac = cfg.steps / preset.steps
+        changes: dict[str, Any] = {"lr_decay_step": max(1, round(preset.lr_decay_step * frac))}
+        if "curriculum" not in over:
+            changes["curriculum"] = tuple((round(s * frac), w) for s, w in preset.curriculum)
+        cfg = replace(cfg, **changes)
+    return cfg
+
+
+def main(args: argparse.Namespace) -> int:
+    cfg = config_from_args(args)
+    if args.resume and (Path(args.out) / "config.json").exists():
+        cfg = RunConfig.from_dict(json.loads((Path(args.out) / "config.json").read_text()))
+    result = train(
+        cfg,
+        args.out,
+        device=args.device,
+        resume=args.resume,
+        max_minutes=args.max_minutes,
+        progress=not args.no_progress,
+    )
+    ev = result["last_eval"]
+    msg = f"trained {result['step']} steps in {result['train_seconds'] / 60:.1f} min"
+    if ev:
+        msg += f"; held-out RRA@15 {100 * ev['rra@15']:.1f}%, CC@0.2 {100 * ev['cc@0.2']:.1f}%"
+    print(msg + f"; run folder {args.out}")
+    return 0

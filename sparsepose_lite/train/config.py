@@ -1,0 +1,202 @@
+"""The run config of ``sparsepose-lite train`` (:class:`RunConfig`), its presets, and the
+curriculum over the baseline (frame windows, mixes of them, and their ``--curriculum`` syntax)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+RUN_VERSION = "sparsepose-lite-run/1"
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything a training run depends on (the model config is a preset name plus overrides).
+
+    Attributes:
+        model_preset: name of a :func:`sparsepose_lite.model.config.get_preset` preset.
+        model_overrides: fields of ``SparsePoseConfig`` to change.
+        steps: optimisation steps.
+        batch_size: sequences per step (per rank).
+        lr, lr_decay_step, lr_decay_factor: Adam and the one-step decay of the paper.
+        grad_clip: max gradient norm (0 = off). A guard, not in the paper.
+        views: (lo, hi) range of C per sequence (the paper: 3..9).
+        image_size: input side.
+        data: ``"on-the-fly"`` (render the world in memory) or a CO3D-format root.
+        train_length: sequences per epoch of the on-the-fly dataset.
+        curriculum: ``((step, frame_window), ...)``: from ``step`` on, the C frames come from
+            ``frame_window`` consecutive orbit frames (``0`` = the whole orbit). Empty: whole orbit.
+            A tuple of windows is a mix, one drawn per sequence (``(6, 40, 0)``: a third each),
+            so a stage can widen the baselines without dropping the short ones.
+        eval_every, eval_sequences, eval_views: held-out evaluation (test categories, uniform
+            protocol, fixed seeds).
+        checkpoint_every: steps between checkpoints.
+        seed: everything random derives from it.
+        num_workers: DataLoader workers rendering data in the background.
+    ``init_from``: a ``model.pt`` whose weights start the run (fine-tuning, e.g. widening the
+    baselines of a model trained on short arcs); the optimizer starts fresh. Its model config
+    must equal this run's.
+
+    A pretrained encoder (``sparsepose-lite pretrain-encoder``) is a model override:
+    ``model_overrides={"encoder_weights": PATH, "freeze_encoder": True}`` (``--encoder PATH``).
+    """
+
+    model_preset: str = "cpu"
+    model_overrides: dict = field(default_factory=dict)
+    steps: int = 2000
+    batch_size: int = 8
+    lr: float = 1e-4
+    lr_decay_step: int = 1500
+    lr_decay_factor: float = 10.0
+    grad_clip: float = 1.0
+    views: tuple[int, int] = (3, 9)
+    image_size: int = 64
+    data: str = "on-the-fly"
+    train_length: int = 4000
+    n_frames: int = 100
+    curriculum: tuple = ()
+    eval_every: int = 250
+    eval_sequences: int = 8
+    eval_views: tuple[int, ...] = (3, 5, 9)
+    checkpoint_every: int = 250
+    log_every: int = 25
+    seed: int = 0
+    num_workers: int = 1
+    init_from: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["version"] = RUN_VERSION
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RunConfig:
+        d = dict(d)
+        version = d.pop("version", RUN_VERSION)
+        if version != RUN_VERSION:
+            raise ValueError(f"run config version {version!r}; this code reads {RUN_VERSION!r}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown run config fields {unknown}")
+        for k in ("views", "eval_views"):
+            if k in d:
+                d[k] = tuple(d[k])
+        if "curriculum" in d:
+            d["curriculum"] = tuple(
+                (int(s), tuple(int(v) for v in w) if isinstance(w, (list, tuple)) else int(w))
+                for s, w in d["curriculum"]
+            )
+        return cls(**d)
+
+
+# Presets: `quick` is the 10-minute laptop run; `cpu` a longer CPU run; `paper` the paper's table.
+RUN_PRESETS: dict[str, RunConfig] = {
+    "quick": RunConfig(
+        model_preset="quick",
+        steps=1200,
+        batch_size=8,
+        lr=3e-4,
+        lr_decay_step=1000,
+        curriculum=((0, 15), (400, 40), (800, 0)),
+        eval_every=200,
+    ),
+    "cpu": RunConfig(
+        model_preset="cpu",
+        steps=6000,
+        batch_size=8,
+        lr=3e-4,
+        lr_decay_step=5000,
+        curriculum=((0, 15), (1500, 40), (3000, 0)),
+        eval_every=500,
+    ),
+    "paper": RunConfig(
+        model_preset="paper",
+        steps=500_000,
+        batch_size=1,
+        lr=1e-4,
+        lr_decay_step=250_000,
+        grad_clip=0.0,
+        image_size=224,
+        eval_every=10_000,
+        checkpoint_every=5_000,
+        eval_sequences=100,
+        eval_views=(3, 4, 5, 6, 7, 8, 9),
+    ),
+}
+
+
+def get_run_preset(name: str, **overrides: Any) -> RunConfig:
+    """A :class:`RunConfig` preset (``quick``, ``cpu``, ``paper``) with ``overrides`` applied."""
+    if name not in RUN_PRESETS:
+        raise ValueError(f"unknown preset {name!r}; choose one of {sorted(RUN_PRESETS)}")
+    return replace(RUN_PRESETS[name], **overrides)
+
+
+def frame_window_at(cfg: RunConfig, step: int) -> int | tuple[int, ...] | None:
+    """The curriculum's frame window at ``step``: an int, a tuple (a mix of windows, ``0`` in
+    it = the whole orbit) or ``None`` (frames from the whole orbit)."""
+    window: int | tuple[int, ...] = 0
+    for start, w in cfg.curriculum:
+        if step >= start:
+            window = tuple(int(v) for v in w) if isinstance(w, (list, tuple)) else int(w)
+    if isinstance(window, tuple):
+        if len(set(window)) == 1:
+            window = window[0]
+        else:
+            return window
+    return window or None
+
+
+def widest_window(window: int | tuple[int, ...] | None) -> int | None:
+    """The widest finite window of a curriculum stage (``None``: the stage reaches the whole
+    orbit, which the held-out evaluation scores already).
+
+    >>> widest_window((6, 40)), widest_window((6, 0)), widest_window(15), widest_window(None)
+    (40, None, 15, None)
+    """
+    if window is None:
+        return None
+    ws = window if isinstance(window, tuple) else (window,)
+    return None if 0 in ws else max(ws)
+
+
+def window_label(window: int | tuple[int, ...] | None) -> str:
+    """``"6+40+0"`` for a mix, ``"15"``, ``"0"`` for the whole orbit (the train log's column).
+
+    >>> window_label((6, 40, 0)), window_label(15), window_label(None)
+    ('6+40+0', '15', '0')
+    """
+    if window is None:
+        return "0"
+    return "+".join(str(w) for w in window) if isinstance(window, tuple) else str(window)
+
+
+def parse_curriculum(text: str) -> tuple:
+    """``"0:15,1000:0"`` -> ``((0, 15), (1000, 0))``; ``"none"`` -> ``()``. ``W1+W2+...`` is a
+    mix of windows, one drawn per sequence.
+
+    >>> parse_curriculum("0:15, 500:40,1000:0")
+    ((0, 15), (500, 40), (1000, 0))
+    >>> parse_curriculum("0:6,500:6+40,1000:6+40+0")
+    ((0, 6), (500, (6, 40)), (1000, (6, 40, 0)))
+    """
+    if text.strip().lower() in ("none", ""):
+        return ()
+    usage = (
+        f"--curriculum {text!r}: expected increasing STEP:WINDOW pairs (WINDOW >= 0, or a mix "
+        "W1+W2), e.g. 0:15,1000:15+40+0"
+    )
+    items = []
+    try:
+        for part in text.split(","):
+            step, window = part.split(":")
+            ws = tuple(int(v) for v in window.split("+"))
+            items.append((int(step), ws if len(ws) > 1 else ws[0]))
+    except ValueError:
+        raise ValueError(usage) from None
+    steps = [s for s, _ in items]
+    flat = [v for _, w in items for v in (w if isinstance(w, tuple) else (w,))]
+    if min(steps) < 0 or min(flat) < 0 or steps != sorted(steps):
+        raise ValueError(usage)
+    return tuple(items)

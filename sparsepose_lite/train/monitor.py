@@ -1,0 +1,141 @@
+"""Held-out evaluation during training (:func:`evaluate_model`, the ``metrics.csv`` rows) and
+the learning-curve plot."""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+from typing import Any
+
+from .config import RunConfig
+
+
+def to_model_batch(sample: dict[str, Any], device) -> dict[str, Any]:
+    """A collated dataset batch -> the model's batch dict (canonical poses, ``mask``)."""
+    return {
+        "images": sample["images"].to(device, non_blocking=True),
+        "K": sample["K"].to(device),
+        "R": sample["R_canonical"].to(device),
+        "t": sample["t_canonical"].to(device),
+        "mask": sample["view_mask"].to(device),
+    }
+
+
+# ----------------------------------------------------------------------------- evaluation
+
+
+def evaluate_model(
+    model,
+    cfg: RunConfig,
+    device,
+    views=None,
+    sequences=None,
+    split="test",
+    frame_window: int | None = None,
+) -> dict[str, float]:
+    """Held-out metrics of ``model`` on the world's test categories (uniform protocol).
+
+    For each C in ``views`` and each category, ``sequences`` sequences; metrics per sequence by
+    :func:`sparsepose_lite.metrics.camera_metrics`, then averaged per category, then over
+    categories. Returns ``{"rra@15/C=3": ..., "rra@15": mean over C, ...}`` for the refined
+    output and the initial estimate (``init_`` prefix). ``frame_window`` restricts the views to
+    that many consecutive orbit frames (how a curriculum's current stage is scored).
+    """
+    import torch
+
+    from ..data.dataset import OnTheFlyDataset, collate
+    from ..metrics import METRIC_KEYS, aggregate_metrics, camera_metrics
+
+    views = tuple(views or cfg.eval_views)
+    sequences = int(sequences or cfg.eval_sequences)
+    model_was_training = model.training
+    model.eval()
+    results: dict[str, float] = {}
+    per_c: dict[str, list[float]] = {}
+    for C in views:
+        from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
+
+        n = sequences * len(TEST_CATEGORIES if split == "test" else TRAIN_CATEGORIES)
+        ds = OnTheFlyDataset(
+            split=split,
+            num_views=C,
+            image_size=cfg.image_size,
+            length=n,
+            n_frames=cfg.n_frames,
+            mode="eval",
+            seed=10_000 + C,
+            frame_window=frame_window,
+            # RelPose's uniform protocol spans the whole orbit; inside a window
+            # the views are a fixed-seed random subset
+            protocol="random" if frame_window else "uniform",
+        )
+        records = {"final": [], "init": []}
+        gen = torch.Generator(device="cpu").manual_seed(1234 + C)
+        for start in range(0, n, 8):
+            batch = collate([ds[i] for i in range(start, min(n, start + 8))])
+            mb = to_model_batch(batch, device)
+            with torch.no_grad():
+                out = model(mb["images"], mb["K"], mb["mask"], generator=gen)
+            for b in range(len(batch["category"])):
+                for name, (R, t) in (
+                    ("final", (out["R"], out["t"])),
+                    ("init", (out["R_init"], out["t_init"])),
+                ):
+                    m = camera_metrics(
+                        R[b].double().cpu(),
+                        t[b].double().cpu(),
+                        mb["R"][b].double().cpu(),
+                        mb["t"][b].double().cpu(),
+                    )
+                    records[name].append({"category": batch["category"][b], **m})
+        for name, recs in records.items():
+            agg = aggregate_metrics(recs)["mean"]
+            prefix = "" if name == "final" else "init_"
+            for k in METRIC_KEYS:
+                results[f"{prefix}{k}/C={C}"] = agg[k]
+                per_c.setdefault(f"{prefix}{k}", []).append(agg[k])
+    for k, v in per_c.items():
+        results[k] = sum(v) / len(v)
+    model.train(model_was_training)
+    return results
+
+
+def plot_learning_curve(metrics_csv: Path, out_png: Path) -> None:
+    """Held-out RRA@15 (refined and initial) against training minutes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(metrics_csv)))
+    if not rows:
+        return
+    minutes = [float(r["train_seconds"]) / 60 for r in rows]
+    fig, ax = plt.subplots(figsize=(5, 3.2), dpi=100)
+    for key, label in (
+        ("rra@15", "RRA@15 refined"),
+        ("init_rra@15", "RRA@15 initial estimate"),
+        ("cc@0.2", "CC@0.2"),
+        ("win_rra@15", "RRA@15 on the curriculum's window"),
+    ):
+        if key in rows[0]:
+            ax.plot(
+                minutes,
+                [100 * float(r[key]) for r in rows],
+                marker="o",
+                ms=3,
+                label=label,
+                ls=":" if key.startswith("win_") else "-",
+            )
+    ax.set_xlabel("training time (minutes)")
+    ax.set_ylabel("held-out accuracy (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("held-out test categories, mean over C", fontsize=9)
+    fig.tight_layout()
+    tmp = Path(out_png).with_name(f".{Path(out_png).name}.tmp.png")
+    fig.savefig(tmp)
+    plt.close(fig)
+    os.replace(tmp, out_png)
