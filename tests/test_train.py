@@ -290,3 +290,26 @@ def test_init_from_starts_with_the_given_weights(tmp_path):
     other = replace(cfg, steps=1, init_from=str(src), model_overrides={**TINY_MODEL, "n_points": 8})
     with pytest.raises(ValueError, match="differs"):
         train(other, tmp_path / "d", progress=False)
+
+
+def test_init_from_may_change_the_loss_and_train_only_freezes_the_rest(tmp_path):
+    cfg = tiny_config(steps=2, eval_every=100)
+    train(cfg, tmp_path / "a", progress=False)
+    src = tmp_path / "a" / "model.pt"
+    # a training field (the loss on every refinement step) may differ; only the refiner moves
+    tuned = replace(
+        cfg,
+        steps=3,
+        lr=1e-2,
+        init_from=str(src),
+        train_only=("refiner",),
+        model_overrides={**TINY_MODEL, "loss_on_all_steps": True},
+    )
+    assert RunConfig.from_dict(json.loads(json.dumps(tuned.to_dict()))) == tuned
+    train(tuned, tmp_path / "b", progress=False)
+    wa = torch.load(src, weights_only=True)["state_dict"]
+    wb = torch.load(tmp_path / "b" / "model.pt", weights_only=True)["state_dict"]
+    moved = {k.split(".")[0] for k in wa if not torch.equal(wa[k], wb[k])}
+    assert moved == {"refiner", "loss_fn"}, moved  # the adaptive loss's alpha and c train too
+    with pytest.raises(ValueError, match="unknown parts"):
+        train(replace(tuned, train_only=("decoder",)), tmp_path / "c", progress=False)

@@ -275,6 +275,21 @@ def get_preset(name: str) -> SparsePoseConfig:
     return PRESETS[name]
 
 
+# Fields that change how a model is trained but neither its weights' layout nor its output:
+# a run may start from (``init_from``) a checkpoint that differs from it in these alone.
+TRAINING_FIELDS = (
+    "loss_on_all_steps",
+    "rotation_loss",
+    "translation_residual",
+    "rotation_weight",
+    "translation_weight",
+    "robust_scale_init",
+    "detach_between_steps",
+    "freeze_encoder",
+    "encoder_weights",
+)
+
+
 def config_differences(a: SparsePoseConfig, b: SparsePoseConfig) -> dict[str, tuple[Any, Any]]:
     """Fields whose values differ: ``{name: (a_value, b_value)}``."""
     return {

@@ -53,7 +53,14 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--init-from",
         metavar="MODEL",
-        help="start from the weights of this model.pt (same model config; fine-tuning)",
+        help="start from the weights of this model.pt (same model config but for the loss "
+        "and freezing fields; fine-tuning)",
+    )
+    p.add_argument(
+        "--train-only",
+        metavar="PARTS",
+        help="optimise only these parts of the model, e.g. 'refiner' or 'initializer,refiner' "
+        "(the others are frozen)",
     )
     p.add_argument(
         "--max-minutes",
@@ -105,6 +112,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         if not Path(args.init_from).is_file():
             raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
         over["init_from"] = str(args.init_from)
+    if getattr(args, "train_only", None):
+        over["train_only"] = tuple(p.strip() for p in args.train_only.split(",") if p.strip())
     mo: dict[str, Any] = {}
     if getattr(args, "encoder", None):
         if not Path(args.encoder).is_file():

@@ -35,7 +35,11 @@ class RunConfig:
         num_workers: DataLoader workers rendering data in the background.
     ``init_from``: a ``model.pt`` whose weights start the run (fine-tuning, e.g. widening the
     baselines of a model trained on short arcs); the optimizer starts fresh. Its model config
-    must equal this run's.
+    must equal this run's but for the training fields
+    (:data:`sparsepose_lite.model.config.TRAINING_FIELDS`: the loss, freezing).
+    ``train_only``: names of the model's parts to optimise (``"encoder"``, ``"initializer"``,
+    ``"refiner"``); the others are frozen (the loss's own parameters always train). Empty:
+    all of it.
 
     A pretrained encoder (``sparsepose-lite pretrain-encoder``) is a model override:
     ``model_overrides={"encoder_weights": PATH, "freeze_encoder": True}`` (``--encoder PATH``).
@@ -63,6 +67,7 @@ class RunConfig:
     seed: int = 0
     num_workers: int = 1
     init_from: str | None = None
+    train_only: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -79,7 +84,7 @@ class RunConfig:
         unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(f"unknown run config fields {unknown}")
-        for k in ("views", "eval_views"):
+        for k in ("views", "eval_views", "train_only"):
             if k in d:
                 d[k] = tuple(d[k])
         if "curriculum" in d:

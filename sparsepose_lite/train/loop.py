@@ -150,9 +150,31 @@ def train(
     random.seed(cfg.seed)
     model = SparsePose(model_cfg)
     if cfg.init_from and not resume:
+        from ..model.config import TRAINING_FIELDS, config_differences
         from ..model.inference import load_model
 
-        model.load_state_dict(load_model(cfg.init_from, expected_config=model_cfg).state_dict())
+        start = load_model(cfg.init_from)
+        diff = {
+            k: v
+            for k, v in config_differences(start.cfg, model_cfg).items()
+            if k not in TRAINING_FIELDS
+        }
+        if diff:
+            raise ValueError(
+                f"--init-from {cfg.init_from}: its model config differs from this run's in "
+                + ", ".join(f"{k}={a!r} (run: {b!r})" for k, (a, b) in diff.items())
+                + "; pass the same --set switches (only the training fields "
+                f"{', '.join(TRAINING_FIELDS)} may differ)"
+            )
+        model.load_state_dict(start.state_dict())
+    if cfg.train_only:
+        parts = {name for name, _ in model.named_children()} - {"loss_fn"}
+        unknown = sorted(set(cfg.train_only) - parts)
+        if unknown:
+            raise ValueError(f"train_only: unknown parts {unknown}; choose from {sorted(parts)}")
+        for name, child in model.named_children():
+            if name not in cfg.train_only and name != "loss_fn":
+                child.requires_grad_(False)
     model = model.to(dev)
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=cfg.lr)
