@@ -19,6 +19,10 @@ Steps (each resumes where an interrupted run stopped):
    checkpoint was trained with (its ``run_config``; the ``quick`` preset if it has none) --
    the same steps, batch size, learning rate, curriculum and data -- with only the ablation's
    model switch changed (``--ablation-steps`` overrides the steps of all of them alike).
+   Every run starts from scratch (a checkpoint fine-tuned from an earlier stage, ``init_from``,
+   gives its budget but not its starting weights, which no ablation could share), and the
+   ``full`` model is the paper's, with the adaptive robust kernel (``robust_scale_init="auto"``)
+   even where the checkpoint trained without it, so that ablation (6) differs from it.
    Each is evaluated like the checkpoint (method ``sparsepose``) into ``OUT/ablations/NAME``.
 4. **Figures** (``sparsepose-lite figures``) into ``OUT/figures``.
 5. **Report**: ``OUT/REPORT.md`` with the plan, the command, the machine, the tables, the
@@ -313,8 +317,12 @@ def run_ablations(plan: Plan, out: Path, progress: bool = True) -> dict[str, Any
         },
         "runs": {},
     }
+    if base.init_from:
+        info["budget"]["init_from dropped"] = base.init_from
+        base = replace(base, init_from=None)
+    paper_loss = {"robust_loss": True, "robust_scale_init": "auto"}
     for name, (label, switch) in ABLATIONS.items():
-        cfg = replace(base, model_overrides={**base.model_overrides, **switch})
+        cfg = replace(base, model_overrides={**base.model_overrides, **paper_loss, **switch})
         run_dir = out / "ablations" / name / "run"
         t0 = time.perf_counter()
         print(f"reproduce: ablation {label}: training {cfg.steps} steps in {run_dir}")

@@ -167,7 +167,12 @@ def test_ablations_are_trained_with_one_budget_and_evaluated(run, tmp_path, monk
         tmp_path,
         progress=False,
     )
-    assert [c[0].model_overrides for c in calls] == [sw for _, sw in ABLATIONS.values()]
+    paper_loss = {"robust_loss": True, "robust_scale_init": "auto"}
+    assert [c[0].model_overrides for c in calls] == [
+        {**paper_loss, **sw} for _, sw in ABLATIONS.values()
+    ]
+    assert calls[-1][0].model_overrides["robust_loss"] is False  # (6) differs from the full
+    assert all(c[0].init_from is None for c in calls)
     assert {c[0].steps for c in calls} == {7} and len({c[0].batch_size for c in calls}) == 1
     assert info["budget"]["steps"] == 7 and "quick preset" in info["budget"]["source"]
     found, missing = find_ablations(tmp_path / "ablations")

@@ -154,16 +154,16 @@ def frame_window_at(cfg: RunConfig, step: int) -> int | tuple[int, ...] | None:
 
 
 def widest_window(window: int | tuple[int, ...] | None) -> int | None:
-    """The widest finite window of a curriculum stage (``None``: the stage reaches the whole
-    orbit, which the held-out evaluation scores already).
+    """The widest finite window of a curriculum stage, the one training scores besides the
+    whole orbit (``None``: the stage is the whole orbit alone).
 
-    >>> widest_window((6, 40)), widest_window((6, 0)), widest_window(15), widest_window(None)
-    (40, None, 15, None)
+    >>> widest_window((6, 40)), widest_window((6, 40, 0)), widest_window(15), widest_window(None)
+    (40, 40, 15, None)
     """
     if window is None:
         return None
-    ws = window if isinstance(window, tuple) else (window,)
-    return None if 0 in ws else max(ws)
+    finite = [w for w in (window if isinstance(window, tuple) else (window,)) if w]
+    return max(finite) if finite else None
 
 
 def window_label(window: int | tuple[int, ...] | None) -> str:
