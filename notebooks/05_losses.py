@@ -30,6 +30,7 @@
 # 3. The *adaptive* version, which learns `α` and `c`, and why it needs the partition function.
 # 4. What a robust kernel does to a batch with outliers (a small rotation-averaging problem).
 # 5. How the package's `SparsePoseLoss` puts it together (camera 0 and padding excluded).
+# 6. Why the adaptive kernel's *starting* scale decides whether training learns at all.
 #
 # Everything comes from the installed package; the notebook runs in well under a minute on a CPU.
 
@@ -479,6 +480,46 @@ print(
 assert torch.allclose(plain(out, batch)[0], by_hand)
 
 # %% [markdown]
+# ## 6. Where c starts: a lesson from this project's training runs
+#
+# The paper does not say how `c` is initialised. This package first started it at `c = 1`,
+# and a model trained that way never left the "predict the identity" solution (run K in
+# `docs/learnability.md`), while the same run with the plain mean learned (run H). The reason
+# is visible in the gradients. This task's residuals are about 0.1 (quaternion distance), so
+# with `c = 1` every residual sits in the kernel's quadratic bowl: the pull `∂ρ/∂x` grows
+# with `x`, the sequences the model cannot solve yet (large residuals) dominate the batch, and
+# the ones it could learn from (small residuals) get almost no gradient. With `c` at the
+# residuals' median the pull saturates past `c`, and the small residuals count.
+
+# %%
+solved = torch.full((6,), 0.03)  # residuals the model is learning to reduce
+unsolvable = torch.full((2,), 0.6)  # far-off cameras, not learnable yet
+x = torch.cat([solved, unsolvable]).requires_grad_(True)
+shares = {}
+for c in (1.0, float(x.detach().median())):
+    (pull,) = torch.autograd.grad(general_robust_loss(x, 1.0, c).sum(), x)
+    shares[c] = float(pull[:6].sum() / pull.sum())
+    print(f"c = {c:.2f}: share of the gradient from the solvable residuals {shares[c]:.2f}")
+assert shares[1.0] < 0.2 < shares[float(x.detach().median())]
+
+# %% [markdown]
+# And `c` cannot fix itself quickly: it is `c_min + softplus(s)`, and Adam moves `s` by about
+# the learning rate per step, so going from 1 to 0.1 at lr 1e-4 takes tens of thousands of
+# steps. The package's switch `robust_scale_init="auto"` starts each kernel's `c` at the median
+# residual of the first training batch (once; the flag is saved with the model). With it the
+# paper's loss learns like the plain one (run N: 96.5 % RRA@15 on short baselines after 1,200
+# steps, where run K sat at the 90 % identity floor).
+
+# %%
+auto = AdaptiveRobustLoss(scale_init="auto")
+auto.train()
+auto.init_scale_from(torch.tensor([0.05, 0.08, 0.12, 0.5]))  # the first batch's residuals
+print(f"c after the first batch: {float(auto.scale.detach()):.3f}")
+assert math.isclose(float(auto.scale.detach()), 0.08, rel_tol=1e-6)
+auto.init_scale_from(torch.tensor([3.0]))  # later batches leave it to the optimiser
+assert math.isclose(float(auto.scale.detach()), 0.08, rel_tol=1e-6)
+
+# %% [markdown]
 # ## Summary
 #
 # * Rotation residuals are functions of the angle: Frobenius `2√2 sin(θ/2)` (flat near 180°,
@@ -491,6 +532,9 @@ assert torch.allclose(plain(out, batch)[0], by_hand)
 # * With 25% outliers, L2 averaging is pulled several degrees off while Cauchy-like kernels
 #   stay near the inlier accuracy; the adaptive loss picks a low α by itself.
 # * `SparsePoseLoss` applies all this to the initial and final poses, cameras 1..C-1 only.
+# * Start `c` at the residuals (`robust_scale_init="auto"`): at `c = 1`, ten times this task's
+#   residuals, the kernel is a plain squared loss dominated by the unsolvable cameras, and
+#   training stalls.
 #
 # ## Exercises
 #
