@@ -313,3 +313,17 @@ def test_init_from_may_change_the_loss_and_train_only_freezes_the_rest(tmp_path)
     assert moved == {"refiner", "loss_fn"}, moved  # the adaptive loss's alpha and c train too
     with pytest.raises(ValueError, match="unknown parts"):
         train(replace(tuned, train_only=("decoder",)), tmp_path / "c", progress=False)
+
+
+def test_plot_stages_offsets_each_stage_by_the_previous_ones(tmp_path):
+    from sparsepose_lite.train.monitor import plot_stages
+
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    a.write_text(
+        "step,train_seconds,rra@15,init_rra@15,win_rra@15\n1,60,0.1,0.1,0.9\n2,120,0.2,0.1,\n"
+    )
+    b.write_text("step,train_seconds,rra@15,init_rra@15,win_rra@15\n1,30,0.3,0.2,nan\n")
+    pts = plot_stages([("short", a), ("wide", b)], tmp_path / "curve.png")
+    assert pts["rra@15"] == [(1.0, 10.0), (2.0, 20.0), (2.5, 30.0)]
+    assert pts["win_rra@15"] == [(1.0, 90.0)]  # empty and NaN windows are left out
+    assert (tmp_path / "curve.png").stat().st_size > 1000

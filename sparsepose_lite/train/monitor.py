@@ -139,3 +139,64 @@ def plot_learning_curve(metrics_csv: Path, out_png: Path) -> None:
     fig.savefig(tmp)
     plt.close(fig)
     os.replace(tmp, out_png)
+
+
+def plot_stages(
+    stages: list[tuple[str, str | os.PathLike]], out_png: str | os.PathLike
+) -> dict[str, list[tuple[float, float]]]:
+    """One learning curve over several runs trained one after the other (``--init-from``):
+    held-out RRA@15 against the *cumulative* training minutes, a line at each stage boundary.
+
+    Args:
+        stages: ``(label, metrics.csv)`` in training order.
+        out_png: the figure (written atomically).
+
+    Returns:
+        the plotted points, ``{key: [(minutes, percent), ...]}`` for ``rra@15``,
+        ``init_rra@15`` and ``win_rra@15`` (the last only where a stage scored a window).
+    """
+    import math
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = {
+        "rra@15": ("whole orbit, refined", "-"),
+        "init_rra@15": ("whole orbit, initial estimate", "--"),
+        "win_rra@15": ("the stage's widest window, refined", ":"),
+    }
+    points: dict[str, list[tuple[float, float]]] = {k: [] for k in keys}
+    fig, ax = plt.subplots(figsize=(6, 3.4), dpi=100)
+    offset = 0.0
+    for i, (label, path) in enumerate(stages):
+        rows = list(csv.DictReader(open(path)))
+        if not rows:
+            raise ValueError(f"{path}: no evaluation rows")
+        for r in rows:
+            m = offset + float(r["train_seconds"]) / 60
+            for k in keys:
+                v = float(r.get(k) or "nan")
+                if not math.isnan(v):
+                    points[k].append((m, 100 * v))
+        end = offset + float(rows[-1]["train_seconds"]) / 60
+        ax.axvline(end, color="0.7", lw=0.8)
+        ax.text((offset + end) / 2, 97, f"{i + 1}: {label}", ha="center", va="top", fontsize=7)
+        offset = end
+    for k, (label, ls) in keys.items():
+        if points[k]:
+            xs, ys = zip(*points[k], strict=True)
+            ax.plot(xs, ys, ls=ls, marker="o", ms=2.5, label=label)
+    ax.set_xlabel("cumulative training time (minutes, 2 CPU cores)")
+    ax.set_ylabel("held-out RRA@15 (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="center right")
+    fig.tight_layout()
+    out_png = Path(out_png)
+    tmp = out_png.with_name(f".{out_png.name}.tmp.png")
+    fig.savefig(tmp)
+    plt.close(fig)
+    os.replace(tmp, out_png)
+    return {k: v for k, v in points.items() if v}
