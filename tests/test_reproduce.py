@@ -148,6 +148,7 @@ def test_ablations_are_trained_with_one_budget_and_evaluated(run, tmp_path, monk
     """The wiring of --full's ablations (training itself is tested in test_train): each
     switch of ABLATIONS once, the same budget, its model evaluated into ablations/NAME."""
     import sparsepose_lite.train as train_mod
+    from sparsepose_lite.train import get_run_preset
     from sparsepose_lite.figures import ABLATIONS, find_ablations
     from sparsepose_lite.model import SparsePose, SparsePoseConfig
     from sparsepose_lite.model.inference import save_model
@@ -168,8 +169,9 @@ def test_ablations_are_trained_with_one_budget_and_evaluated(run, tmp_path, monk
         progress=False,
     )
     paper_loss = {"robust_loss": True, "robust_scale_init": "auto"}
+    preset = get_run_preset("quick").model_overrides  # the tiny checkpoint has no run config
     assert [c[0].model_overrides for c in calls] == [
-        {**paper_loss, **sw} for _, sw in ABLATIONS.values()
+        {**preset, **paper_loss, **sw} for _, sw in ABLATIONS.values()
     ]
     assert calls[-1][0].model_overrides["robust_loss"] is False  # (6) differs from the full
     assert all(c[0].init_from is None for c in calls)

@@ -327,3 +327,16 @@ def test_plot_stages_offsets_each_stage_by_the_previous_ones(tmp_path):
     assert pts["rra@15"] == [(1.0, 10.0), (2.0, 20.0), (2.5, 30.0)]
     assert pts["win_rra@15"] == [(1.0, 90.0)]  # empty and NaN windows are left out
     assert (tmp_path / "curve.png").stat().st_size > 1000
+
+
+def test_set_adds_to_the_presets_switches():
+    import argparse
+
+    from sparsepose_lite.train import config_from_args, configure_parser
+
+    p = argparse.ArgumentParser()
+    configure_parser(p)
+    base = get_run_preset("quick")
+    assert base.model_overrides["encoder_input"] == "paired"
+    cfg = config_from_args(p.parse_args(["--out", "x", "--set", "robust_loss=false"]))
+    assert cfg.model_overrides == {**base.model_overrides, "robust_loss": False}

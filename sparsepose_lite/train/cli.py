@@ -125,9 +125,9 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                 raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
             k, v = item.split("=", 1)
             mo[k.strip()] = _parse_value(v)
-    if mo:
-        over["model_overrides"] = mo
     preset = get_run_preset(args.preset)
+    if mo:  # on top of the preset's own switches
+        over["model_overrides"] = {**preset.model_overrides, **mo}
     cfg = get_run_preset(args.preset, **over)
     if cfg.steps != preset.steps:  # keep the decay (and the curriculum) at the same fraction
         frac = cfg.steps / preset.steps

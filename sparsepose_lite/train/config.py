@@ -96,23 +96,32 @@ class RunConfig:
 
 
 # Presets: `quick` is the 10-minute laptop run; `cpu` a longer CPU run; `paper` the paper's table.
+# `quick` and `cpu` are the recipe that learns on a CPU (docs/learnability.md, runs H, N and M):
+# each view stacked with the reference view, the adaptive loss with its scale started at the
+# first residuals, lr 1e-4, and a curriculum that starts on 6-frame windows and widens by
+# *adding* wider windows to the mix. Until commit 1555190 `quick` was model overrides {}, lr
+# 3e-4 decayed at step 1000, curriculum 0:15,400:40,800:0 (the runs A-L of the log), which
+# stays at the identity solution.
+LEARNABLE = {"encoder_input": "paired", "robust_scale_init": "auto"}
 RUN_PRESETS: dict[str, RunConfig] = {
     "quick": RunConfig(
         model_preset="quick",
+        model_overrides=dict(LEARNABLE),
         steps=1200,
         batch_size=8,
-        lr=3e-4,
-        lr_decay_step=1000,
-        curriculum=((0, 15), (400, 40), (800, 0)),
+        lr=1e-4,
+        lr_decay_step=1200,
+        curriculum=((0, 6), (800, (6, 15))),
         eval_every=200,
     ),
     "cpu": RunConfig(
         model_preset="cpu",
-        steps=6000,
+        model_overrides=dict(LEARNABLE),
+        steps=8000,
         batch_size=8,
-        lr=3e-4,
-        lr_decay_step=5000,
-        curriculum=((0, 15), (1500, 40), (3000, 0)),
+        lr=1e-4,
+        lr_decay_step=7000,
+        curriculum=((0, 6), (1500, (6, 15)), (3000, (6, 15, 40)), (5000, (6, 15, 40, 0))),
         eval_every=500,
     ),
     "paper": RunConfig(
