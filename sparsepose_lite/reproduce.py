@@ -365,9 +365,16 @@ def check_targets(summary: dict[str, Any], C_timing: int, timing: list[dict]) ->
                 g > margin if margin == 0 else g >= margin for g in gaps.values()
             )
             want = f" by at least {margin:.0f} points" if margin else ""
+            small = ok and margin == 0 and min(gaps.values()) < 1.0
             lines.append(
                 f"- sparsepose beats {other}{want} in RRA@15 at every C: "
-                f"**{'met' if ok else 'not met'}** (gap per C: "
+                f"**{'met' if ok else 'not met'}"
+                + (
+                    ", but by under 1 point somewhere: within this protocol's noise"
+                    if small
+                    else ""
+                )
+                + "** (gap per C: "
                 + ", ".join(f"{c}: {g:+.1f}" for c, g in gaps.items())
                 + ")"
             )
@@ -442,7 +449,9 @@ def write_report(
         "",
         figures.get("timing") or "",
         "",
-        "Wall time of each step of this run (seconds):",
+        "Wall time of each step of this run (seconds). A rerun into the same folder resumes:",
+        "records and figure caches made before (same checkpoint and settings) are reused, so",
+        "these count only this run's work; the per-sequence seconds above are each record's own.",
         "",
         "| step | seconds |",
         "|---|---:|",

@@ -148,10 +148,10 @@ def test_ablations_are_trained_with_one_budget_and_evaluated(run, tmp_path, monk
     """The wiring of --full's ablations (training itself is tested in test_train): each
     switch of ABLATIONS once, the same budget, its model evaluated into ablations/NAME."""
     import sparsepose_lite.train as train_mod
-    from sparsepose_lite.train import get_run_preset
     from sparsepose_lite.figures import ABLATIONS, find_ablations
     from sparsepose_lite.model import SparsePose, SparsePoseConfig
     from sparsepose_lite.model.inference import save_model
+    from sparsepose_lite.train import get_run_preset
 
     d, plan, _ = run
     calls = []
@@ -188,3 +188,26 @@ def test_figures_cli_on_a_reproduce_folder_reuses_its_caches(run):
     assert cli.main(["figures", "--results", str(d / "results"), "--only", "lstm_steps"]) == 0
     assert (figs / "lstm_steps.csv").stat().st_mtime_ns == before  # same checkpoint: cached
     assert not (d / "results" / "eval" / "figures").exists()
+
+
+def test_check_targets_reads_the_gaps():
+    def summary(sp, init, colmap):
+        res = {
+            m: {c: {"mean": {"rra@15": v / 100}} for c, v in zip(("3", "9"), vals, strict=True)}
+            for m, vals in (("sparsepose", sp), ("init", init), ("colmap", colmap))
+        }
+        return {"views": [3, 9], "results": res}
+
+    timing = [{"method": "colmap", "seconds": 2.0}, {"method": "sparsepose", "seconds": 0.05}]
+    lines = rp.check_targets(summary((60, 80), (40, 79.5), (20, 50)), 9, timing)
+    text = "\n".join(lines)
+    assert "beats colmap by at least 30 points in RRA@15 at every C: **met**" in text
+    assert "beats init in RRA@15 at every C: **met, but by under 1 point" in text
+    assert "(40x)" in text and "faster than colmap per 9-view sequence: **met**" in text
+    lines = rp.check_targets(summary((60, 70), (60, 60), (20, 50)), 9, timing)
+    text = "\n".join(lines)
+    assert (
+        "at least 30 points in RRA@15 at every C: **not met** (gap per C: 3: +40.0, 9: +20.0)"
+        in text
+    )
+    assert "beats init in RRA@15 at every C: **not met**" in text

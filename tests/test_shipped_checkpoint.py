@@ -28,6 +28,6 @@ def test_shipped_checkpoint_beats_the_identity_floor_on_medium_baselines():
             return {"R": R, "t": t, "R_init": R, "t_init": t}
 
     floor = evaluate_model(Identity(), cfg, "cpu", frame_window=40)
-    # model card: 55.0 % vs the identity floor's 22.9 % (64 sequences); here 16 sequences
+    # model card: 51.6 % vs the identity floor's 22.9 % (64 sequences); here 16 sequences
     assert ours["rra@15"] > floor["rra@15"] + 0.15, (ours["rra@15"], floor["rra@15"])
     assert ours["cc@0.2"] > floor["cc@0.2"] + 0.3
