@@ -112,5 +112,5 @@ def plot_camera_centers(examples: Sequence[dict[str, Any]], methods: Sequence[st
         "first camera green (square: ground truth, dot: prediction)",
         fontsize=9,
     )
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.45 / fig.get_figheight()))  # room for the title
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.25 / fig.get_figheight()))  # room for the title
     return fig

@@ -182,7 +182,7 @@ def plot_stages(
                     points[k].append((m, 100 * v))
         end = offset + float(rows[-1]["train_seconds"]) / 60
         ax.axvline(end, color="0.7", lw=0.8)
-        ax.text((offset + end) / 2, 97, f"{i + 1}: {label}", ha="center", va="top", fontsize=7)
+        ax.text((offset + end) / 2, 75, f"{i + 1}: {label}", ha="center", va="top", fontsize=7)
         offset = end
     for k, (label, ls) in keys.items():
         if points[k]:
