@@ -46,11 +46,12 @@ import io
 import json
 import os
 import re
-import tempfile
 import time
 import warnings
 from pathlib import Path
 from typing import Any
+
+from .data.files import atomic_write_text
 
 METRIC_KEYS = ("rra@10", "rra@15", "rra@30", "cc@0.1", "cc@0.2", "t@0.2")
 CSV_COLUMNS = (
@@ -123,18 +124,6 @@ def _sha256(path: str | os.PathLike) -> str:
 # ----------------------------------------------------------------------------- files
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _rounded(x, decimals: int = 6) -> list:
     """A tensor ``x`` as nested lists of floats rounded to ``decimals`` (compact records)."""
     import torch
@@ -160,7 +149,7 @@ def read_records(path: Path) -> list[dict]:
             continue
     repaired = "".join(g + "\n" for g in good)
     if repaired != text:
-        _atomic_write_text(path, repaired)
+        atomic_write_text(path, repaired)
     return records
 
 
@@ -342,7 +331,7 @@ def evaluate(
                 "use the same settings to resume, or a new --out"
             )
     else:
-        _atomic_write_text(cfg_path, json.dumps(config, indent=1, sort_keys=True) + "\n")
+        atomic_write_text(cfg_path, json.dumps(config, indent=1, sort_keys=True) + "\n")
 
     rec_path = out / RECORDS
     done: dict[tuple, dict] = {}
@@ -501,9 +490,9 @@ def write_reports(
     writer.writeheader()
     for row in rows:
         writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    _atomic_write_text(out / "metrics.csv", buf.getvalue())
-    _atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
-    _atomic_write_text(out / "metrics.md", markdown_tables(summary))
+    atomic_write_text(out / "metrics.csv", buf.getvalue())
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    atomic_write_text(out / "metrics.md", markdown_tables(summary))
     return summary
 
 

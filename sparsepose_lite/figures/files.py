@@ -4,28 +4,13 @@ from __future__ import annotations
 
 import csv
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from ..data.files import atomic_write_bytes
+from ..data.files import atomic_write_text as _atomic_write_text  # noqa: F401 (used by .make, .poses)
+
 DPI = 100
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    _atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def save_figure(fig, out: Path, name: str) -> list[Path]:
@@ -42,7 +27,7 @@ def save_figure(fig, out: Path, name: str) -> list[Path]:
         meta = {"CreationDate": None} if ext == "pdf" else {"Software": None}
         fig.savefig(buf, format=ext, dpi=DPI, bbox_inches="tight", metadata=meta)
         path = out / f"{name}.{ext}"
-        _atomic_write_bytes(path, buf.getvalue())
+        atomic_write_bytes(path, buf.getvalue())
         paths.append(path)
     plt.close(fig)
     return paths

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..data.files import atomic_write_text
 from .config import RunConfig, frame_window_at, widest_window, window_label
 from .monitor import evaluate_model, plot_learning_curve, to_model_batch
 
@@ -24,13 +25,6 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
     os.replace(tmp, path)
 
 

@@ -8,6 +8,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ..data.files import atomic_write_bytes
 from .config import RunConfig
 
 
@@ -101,6 +102,18 @@ def evaluate_model(
     return results
 
 
+def _save_png(fig, path: str | os.PathLike) -> None:
+    """``fig`` as a PNG at ``path``, written atomically; the figure is closed."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
 def plot_learning_curve(metrics_csv: Path, out_png: Path) -> None:
     """Held-out RRA@15 (refined and initial) against training minutes."""
     import matplotlib
@@ -135,10 +148,7 @@ def plot_learning_curve(metrics_csv: Path, out_png: Path) -> None:
     ax.legend(fontsize=8)
     ax.set_title("held-out test categories, mean over C", fontsize=9)
     fig.tight_layout()
-    tmp = Path(out_png).with_name(f".{Path(out_png).name}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, out_png)
+    _save_png(fig, out_png)
 
 
 def plot_stages(
@@ -194,9 +204,5 @@ def plot_stages(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="center right")
     fig.tight_layout()
-    out_png = Path(out_png)
-    tmp = out_png.with_name(f".{out_png.name}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, out_png)
+    _save_png(fig, out_png)
     return {k: v for k, v in points.items() if v}
