@@ -2,10 +2,11 @@
 2 CPU cores).
 
 Times :func:`sparsepose_lite.model.predict_poses` (input checks, resizing, the encoder, the
-initializer and all refinement steps) and prints the median over the repeats.
+initializer and all refinement steps) and prints the median over the repeats. ``--synchronise``
+times the multi-reference variant (C passes as one batch, then the rotation synchronisation).
 
     python benchmarks/bench_inference.py [--checkpoint model.pt] [--preset cpu] [--views 9]
-        [--threads 2] [--repeats 30]
+        [--threads 2] [--repeats 30] [--synchronise]
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--target", type=float, default=0.2, help="seconds")
+    parser.add_argument("--synchronise", action="store_true", help="multi-reference variant")
     args = parser.parse_args()
 
     import torch
@@ -41,17 +43,18 @@ def main() -> int:
     images = torch.rand(args.views, 3, S, S, generator=torch.Generator().manual_seed(0))
     K = intrinsics_matrix(1.2 * S, 1.2 * S, (S - 1) / 2, (S - 1) / 2)
     for _ in range(3):  # warm-up
-        predict_poses(model, images, K)
+        predict_poses(model, images, K, synchronise=args.synchronise)
     times = []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        predict_poses(model, images, K)
+        predict_poses(model, images, K, synchronise=args.synchronise)
         times.append(time.perf_counter() - t0)
     med = statistics.median(times)
     cfg = model.cfg
     print(
         f"views={args.views} image={S}x{S} encoder={cfg.encoder} P={cfg.n_points} "
-        f"T={cfg.refine_steps} threads={args.threads}: median {med * 1000:.1f} ms "
+        f"T={cfg.refine_steps} threads={args.threads}"
+        f"{' synchronised' if args.synchronise else ''}: median {med * 1000:.1f} ms "
         f"(min {min(times) * 1000:.1f}, max {max(times) * 1000:.1f}, n={args.repeats}); "
         f"target {args.target * 1000:.0f} ms: {'PASS' if med < args.target else 'FAIL'}"
     )

@@ -50,6 +50,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+# = sparsepose_lite.model.inference.SHIPPED_CHECKPOINT (spelled out: no torch import for --help)
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "sparsepose-quick.pt"
 DEFAULT_DATA = Path("data/generated/test")
 DEFAULT_OUT = Path("results")
@@ -132,7 +133,7 @@ def default_methods(learned: bool = True) -> list[str]:
     if importlib.util.find_spec("pycolmap") is not None:
         methods.append("colmap")
     if learned:
-        methods += ["init", "sparsepose"]
+        methods += ["init", "sparsepose", "sparsepose-sync"]
     return methods
 
 
@@ -354,40 +355,42 @@ def check_targets(summary: dict[str, Any], C_timing: int, timing: list[dict]) ->
     def rra(m, c):
         return 100 * res[m][c]["mean"]["rra@15"]
 
-    if "sparsepose" in res:
-        for other, margin in (("colmap", 30.0), ("init", 0.0)):
-            if other not in res:
-                lines.append(f"- sparsepose vs {other}: not evaluated")
-                continue
-            common = [c for c in views if c in res["sparsepose"] and c in res[other]]
-            gaps = {c: rra("sparsepose", c) - rra(other, c) for c in common}
-            ok = bool(gaps) and all(
-                g > margin if margin == 0 else g >= margin for g in gaps.values()
-            )
-            want = f" by at least {margin:.0f} points" if margin else ""
-            small = ok and margin == 0 and min(gaps.values()) < 1.0
+    comparisons = (  # (ours, other, margin): the targets, then the departure's gain
+        ("sparsepose", "colmap", 30.0),
+        ("sparsepose", "init", 0.0),
+        ("sparsepose-sync", "colmap", 30.0),
+        ("sparsepose-sync", "sparsepose", 0.0),
+    )
+    for ours, other, margin in comparisons:
+        if ours not in res:
+            continue
+        if other not in res:
+            lines.append(f"- {ours} vs {other}: not evaluated")
+            continue
+        common = [c for c in views if c in res[ours] and c in res[other]]
+        gaps = {c: rra(ours, c) - rra(other, c) for c in common}
+        ok = bool(gaps) and all(g > margin if margin == 0 else g >= margin for g in gaps.values())
+        want = f" by at least {margin:.0f} points" if margin else ""
+        small = ok and margin == 0 and min(gaps.values()) < 1.0
+        lines.append(
+            f"- {ours} beats {other}{want} in RRA@15 at every C: "
+            f"**{'met' if ok else 'not met'}"
+            + (", but by under 1 point somewhere: within this protocol's noise" if small else "")
+            + "** (gap per C: "
+            + ", ".join(f"{c}: {g:+.1f}" for c, g in gaps.items())
+            + ")"
+        )
+    secs = {r["method"]: r for r in timing}
+    for ours in ("sparsepose", "sparsepose-sync"):
+        if "colmap" in secs and ours in secs:
+            ratio = secs["colmap"]["seconds"] / max(secs[ours]["seconds"], 1e-12)
             lines.append(
-                f"- sparsepose beats {other}{want} in RRA@15 at every C: "
-                f"**{'met' if ok else 'not met'}"
-                + (
-                    ", but by under 1 point somewhere: within this protocol's noise"
-                    if small
-                    else ""
-                )
-                + "** (gap per C: "
-                + ", ".join(f"{c}: {g:+.1f}" for c, g in gaps.items())
-                + ")"
-            )
-        secs = {r["method"]: r for r in timing}
-        if "colmap" in secs and "sparsepose" in secs:
-            ratio = secs["colmap"]["seconds"] / max(secs["sparsepose"]["seconds"], 1e-12)
-            lines.append(
-                f"- sparsepose at least 20x faster than colmap per {C_timing}-view "
+                f"- {ours} at least 20x faster than colmap per {C_timing}-view "
                 f"sequence: **{'met' if ratio >= 20 else 'not met'}** "
                 f"({ratio:.3g}x)"
             )
     floors = [m for m in ("identity", "random") if m in res]
-    for m in ("sparsepose", "init"):
+    for m in ("sparsepose", "init", "sparsepose-sync"):
         if m in res and floors:
             beats = all(rra(m, c) > max(rra(f, c) for f in floors) for c in views if c in res[m])
             lines.append(
@@ -610,7 +613,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--methods",
         default=None,
         help="comma-separated methods (default: identity,random,opencv,"
-        "colmap if installed,init,sparsepose)",
+        "colmap if installed,init,sparsepose,sparsepose-sync)",
     )
     parser.add_argument("--sequences", type=int, default=None, help="sequences per category")
     parser.add_argument("--views", default=None, help="numbers of views, e.g. 3-9 or 3,5,9")

@@ -31,3 +31,15 @@ def test_shipped_checkpoint_beats_the_identity_floor_on_medium_baselines():
     # model card: 51.6 % vs the identity floor's 22.9 % (64 sequences); here 16 sequences
     assert ours["rra@15"] > floor["rra@15"] + 0.15, (ours["rra@15"], floor["rra@15"])
     assert ours["cc@0.2"] > floor["cc@0.2"] + 0.3
+
+
+@pytest.mark.skipif(not CKPT.exists(), reason="no shipped checkpoint")
+def test_synchronising_the_reference_passes_beats_one_pass_on_the_whole_orbit():
+    from sparsepose_lite.model import shipped_checkpoint
+
+    assert shipped_checkpoint() == CKPT
+    model = load_model(CKPT)
+    cfg = RunConfig(eval_sequences=3, eval_views=(9,))
+    res = evaluate_model(model, cfg, "cpu", synchronise=True)
+    # docs/learnability.md section 10: 18.1 -> 29.1 % at C = 9 (64 sequences); here 24
+    assert res["sync_rra@15"] > res["rra@15"] + 0.04, (res["sync_rra@15"], res["rra@15"])

@@ -7,7 +7,8 @@
 * :mod:`.colmap` -- ``colmap``: pycolmap's incremental SfM with the known intrinsics fixed,
   and the dense-view control.
 
-The learned methods (``sparsepose``, ``init``) register themselves from the model code.
+The learned methods (``sparsepose``, ``init``, ``sparsepose-sync``) register themselves from the
+model code.
 Importing this package is cheap: cv2 and pycolmap load only when their method is asked for.
 """
 

@@ -187,7 +187,7 @@ _REGISTRY: dict[str, MethodInfo] = {}
 
 # Built-in names -> the module that registers them when imported. Importing is deferred to
 # first use so that asking for "identity" never imports cv2, pycolmap or the model. The model
-# code registers "sparsepose" and "init" in the module named here.
+# code registers "sparsepose", "init" and "sparsepose-sync" in the module named here.
 LAZY_METHODS: dict[str, str] = {
     "identity": "sparsepose_lite.baselines.floors",
     "random": "sparsepose_lite.baselines.floors",
@@ -195,6 +195,7 @@ LAZY_METHODS: dict[str, str] = {
     "colmap": "sparsepose_lite.baselines.colmap",
     "sparsepose": "sparsepose_lite.baselines.learned",
     "init": "sparsepose_lite.baselines.learned",
+    "sparsepose-sync": "sparsepose_lite.baselines.learned",
 }
 
 

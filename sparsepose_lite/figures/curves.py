@@ -47,6 +47,7 @@ def method_curves(
 #: Fixed colours, so a method looks the same in every figure (ours red).
 METHOD_COLORS = {
     "sparsepose": "tab:red",
+    "sparsepose-sync": "darkred",
     "init": "tab:orange",
     "colmap": "tab:blue",
     "opencv": "tab:green",
@@ -61,7 +62,7 @@ def _style(method: str, index: int) -> dict[str, Any]:
             "marker": None,
             "linewidth": 1.2,
         }
-    others = ["tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
+    others = ["tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "navy", "gold"]
     color = METHOD_COLORS.get(method, others[index % len(others)])
     return {"linestyle": "-", "color": color, "marker": "o", "markersize": 4, "linewidth": 1.6}
 

@@ -22,7 +22,13 @@ behaviour; see :mod:`sparsepose_lite.model.config`):
 """
 
 from .config import CHECKPOINT_VERSION, PRESETS, SparsePoseConfig, get_preset
-from .inference import load_model, model_checkpoint, predict_poses, save_model
+from .inference import (
+    load_model,
+    model_checkpoint,
+    predict_poses,
+    save_model,
+    shipped_checkpoint,
+)
 from .losses import AdaptiveRobustLoss, SparsePoseLoss, general_robust_loss
 from .sparsepose import SparsePose
 
@@ -39,4 +45,5 @@ __all__ = [
     "save_model",
     "model_checkpoint",
     "predict_poses",
+    "shipped_checkpoint",
 ]

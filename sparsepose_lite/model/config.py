@@ -38,10 +38,11 @@ refuses a checkpoint with another version."""
 
 _CHOICES = {
     "encoder": ("cnn", "dino", "rgb"),
-    "refine_features": ("encoder", "rgb"),
+    "refine_features": ("encoder", "rgb", "self", "pretrained"),
     "refine_recurrence": ("lstm", "mlp"),
     "refine_positional_encoding": ("fourier", "raw", "none"),
     "rotation_update": ("6d", "axis_angle"),
+    "refine_gate_to": ("reference", "nearest"),
     "init_translation": ("look_at", "direct"),
     "init_tokens": ("global", "patches"),
     "encoder_input": ("single", "paired"),
@@ -122,7 +123,15 @@ class SparsePoseConfig:
     resample_points: bool = True
     """Ablation (2) when False: the points drawn at step 1 are reused at every step."""
     refine_features: str = "encoder"
-    """Ablation (5) with ``"rgb"``: the refiner samples image colours, not encoder features."""
+    """What the refiner samples: ``"encoder"``, E_init's feature map (the paper); ``"rgb"``,
+    image colours (ablation 5). Departures: ``"self"``, with ``encoder_input="paired"``, E_init
+    run on each view stacked with *itself* (as view 0 always is), so that every view's features
+    are a function of that view alone and comparable across views; ``"pretrained"``, a second,
+    frozen CNN loaded from ``refine_encoder_weights`` (``pretrain-encoder --dense-weight 1``
+    trains one for cross-view matching)."""
+    refine_encoder_weights: str | None = None
+    """The ``CNNEncoder`` weights file for ``refine_features="pretrained"`` (a checkpoint stores
+    the weights themselves, so the file is read only when a model is first built)."""
     refine_positional_encoding: str = "fourier"
     """Ablation (4): ``"raw"`` feeds point, rotation and translation without Fourier features
     (NeRF's "no positional encoding"); ``"none"`` drops them from the per-point vector."""
@@ -145,6 +154,13 @@ class SparsePoseConfig:
     """Scale of N_pose's last layer at initialisation: updates start near the identity."""
     detach_between_steps: bool = False
     """Departure (off by default): stop gradients between refinement steps, as RAFT does."""
+    refine_gate_deg: float = 0.0
+    """Departure (0 = off, the paper): refine only the cameras whose *initial* estimate lies
+    within this many degrees of another camera (``refine_gate_to``); the others keep their
+    initial pose. A refiner trained where views overlap cannot tell, from its sampled features,
+    when they do not (``docs/learnability.md``, section 9)."""
+    refine_gate_to: str = "reference"
+    """``"reference"``: the angle to camera 0; ``"nearest"``: to the nearest other camera."""
 
     # --- losses ---------------------------------------------------------------------------------
     robust_loss: bool = True
@@ -200,6 +216,20 @@ class SparsePoseConfig:
                 f"robust_scale_init must be 'auto' or a number > robust_scale_min "
                 f"({self.robust_scale_min}), got {self.robust_scale_init!r}"
             )
+        if self.refine_features == "self" and self.encoder_input != "paired":
+            raise ValueError(
+                "refine_features='self' needs encoder_input='paired' (with single-view input "
+                "the encoder's features are per-view already: use 'encoder')"
+            )
+        if self.refine_features == "pretrained" and (
+            self.refine_encoder_weights is None or self.encoder != "cnn"
+        ):
+            raise ValueError(
+                "refine_features='pretrained' needs encoder='cnn' and refine_encoder_weights, "
+                "the path of a CNN encoder file (sparsepose-lite pretrain-encoder)"
+            )
+        if not 0.0 <= self.refine_gate_deg <= 180.0:
+            raise ValueError(f"refine_gate_deg must be in [0, 180], got {self.refine_gate_deg}")
         lo, hi = self.robust_alpha_range
         if not 0.0 <= lo < hi <= 4.0:
             raise ValueError(f"robust_alpha_range must satisfy 0 <= lo < hi <= 4, got {(lo, hi)}")
@@ -275,8 +305,9 @@ def get_preset(name: str) -> SparsePoseConfig:
     return PRESETS[name]
 
 
-# Fields that change how a model is trained but neither its weights' layout nor its output:
-# a run may start from (``init_from``) a checkpoint that differs from it in these alone.
+# Fields that change how a model is trained (or, for the refiner's gate, which cameras it
+# updates) but not its weights' layout: a run may start from (``init_from``) a checkpoint that
+# differs from it in these alone.
 TRAINING_FIELDS = (
     "loss_on_all_steps",
     "rotation_loss",
@@ -285,8 +316,11 @@ TRAINING_FIELDS = (
     "translation_weight",
     "robust_scale_init",
     "detach_between_steps",
+    "refine_gate_deg",
+    "refine_gate_to",
     "freeze_encoder",
     "encoder_weights",
+    "refine_encoder_weights",
 )
 
 

@@ -33,6 +33,20 @@ from .. import __version__
 from ..cameras import crop_resize_intrinsics
 from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
 from .sparsepose import SparsePose
+from .synchronise import synchronised_poses
+
+SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
+"""The checkpoint this package ships (trained by this code; see ``checkpoints/MODEL_CARD.md``)."""
+
+
+def shipped_checkpoint() -> Path:
+    """The path of the shipped checkpoint; ``FileNotFoundError`` naming it if it is missing."""
+    if not SHIPPED_CHECKPOINT.is_file():
+        raise FileNotFoundError(
+            f"the shipped checkpoint is missing: {SHIPPED_CHECKPOINT} (reinstall the package, "
+            "or train one: sparsepose-lite train --preset quick --out runs/quick)"
+        )
+    return SHIPPED_CHECKPOINT
 
 
 def model_checkpoint(model: SparsePose, **extra: Any) -> dict[str, Any]:
@@ -171,7 +185,12 @@ def _check_intrinsics(K: Any, n: int) -> torch.Tensor:
 
 @torch.no_grad()
 def predict_poses(
-    model: SparsePose, images: Any, K: Any, return_steps: bool = False, seed: int = 0
+    model: SparsePose,
+    images: Any,
+    K: Any,
+    return_steps: bool = False,
+    seed: int = 0,
+    synchronise: bool = False,
 ) -> dict[str, torch.Tensor]:
     """Camera poses of C images of one object, in the canonical frame (image 0 = reference).
 
@@ -183,8 +202,12 @@ def predict_poses(
         images: ``(C, 3, H, W)`` tensor, or a list of C images ``(3, H_i, W_i)`` / ``(H_i, W_i, 3)``
             of any sizes, float in [0, 1] or uint8.
         K: ``(C, 3, 3)`` (or one ``(3, 3)`` for all) pixel intrinsics of the given images.
-        return_steps: also return every refinement step.
+        return_steps: also return every refinement step (of the pass with image 0 as the
+            reference).
         seed: seed of the refiner's sample points (same seed, same output).
+        synchronise: run the model once per reference image and synchronise the rotations
+            (:mod:`sparsepose_lite.model.synchronise`; a departure from the paper, C times the
+            cost, more accurate on wide baselines).
 
     Returns:
         dict with ``R (C, 3, 3)`` and ``t (C, 3)`` (OpenCV world-to-camera, float32, CPU);
@@ -225,6 +248,9 @@ def predict_poses(
     model.eval()
     try:
         out = model(batch_images, batch_K, mask, generator=gen)
+        if synchronise:
+            gen = torch.Generator(device=device).manual_seed(seed)
+            out.update(synchronised_poses(model, batch_images, batch_K, mask, generator=gen))
     finally:
         model.train(was_training)
     result = {"R": out["R"][0].float().cpu(), "t": out["t"][0].float().cpu()}

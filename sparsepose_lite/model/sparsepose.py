@@ -28,7 +28,7 @@ import torch
 from torch import nn
 
 from .config import SparsePoseConfig
-from .encoders import build_encoder
+from .encoders import build_encoder, build_refine_encoder
 from .initializer import PoseInitializer
 from .losses import SparsePoseLoss
 from .refiner import PoseRefiner
@@ -77,7 +77,10 @@ class SparsePose(nn.Module):
             patch_dim=self.encoder.feature_dim if cfg.init_tokens == "patches" else 0,
             patch_grid=cfg.init_patch_grid,
         )
+        self.refine_encoder = build_refine_encoder(cfg, load_weights=load_encoder_weights)
         refine_dim = 3 if cfg.refine_features == "rgb" else self.encoder.feature_dim
+        if self.refine_encoder is not None:
+            refine_dim = self.refine_encoder.feature_dim
         self.refiner = None if cfg.init_only else PoseRefiner(cfg, refine_dim)
         self.loss_fn = SparsePoseLoss(cfg)
 
@@ -85,7 +88,26 @@ class SparsePose(nn.Module):
         super().train(mode)
         if getattr(self.encoder, "_frozen", False):
             self.encoder.eval()  # a frozen encoder stays in eval mode
+        if self.refine_encoder is not None:
+            self.refine_encoder.eval()
         return self
+
+    def refine_source(
+        self, images: torch.Tensor, mask: torch.Tensor, fmap: torch.Tensor | None
+    ) -> torch.Tensor:
+        """What the refiner samples, ``(B, C, D, h, w)`` (``cfg.refine_features``)."""
+        kind = self.cfg.refine_features
+        if kind == "encoder":
+            return fmap
+        if kind == "rgb":
+            return images
+        if kind == "self":  # each view stacked with itself, as view 0 is
+            feats, _ = self.encoder(torch.cat([images, images], dim=2)[mask])
+        else:
+            feats, _ = self.refine_encoder(images[mask])
+        out = feats.new_zeros(*mask.shape, *feats.shape[1:])
+        out[mask] = feats
+        return out
 
     def encode(
         self, images: torch.Tensor, mask: torch.Tensor
@@ -141,7 +163,7 @@ class SparsePose(nn.Module):
         R0, t0, q0 = self.initializer(gvec, mask, patches)
         R_list, t_list = [R0], [t0]
         if self.refiner is not None:
-            source = images if self.cfg.refine_features == "rgb" else fmap
+            source = self.refine_source(images, mask, fmap)
             for R, t in self.refiner(source, K, tuple(images.shape[-2:]), mask, R0, t0, generator):
                 R_list.append(R)
                 t_list.append(t)

@@ -34,6 +34,7 @@ def evaluate_model(
     sequences=None,
     split="test",
     frame_window: int | None = None,
+    synchronise: bool = False,
 ) -> dict[str, float]:
     """Held-out metrics of ``model`` on the world's test categories (uniform protocol).
 
@@ -42,11 +43,14 @@ def evaluate_model(
     categories. Returns ``{"rra@15/C=3": ..., "rra@15": mean over C, ...}`` for the refined
     output and the initial estimate (``init_`` prefix). ``frame_window`` restricts the views to
     that many consecutive orbit frames (how a curriculum's current stage is scored).
+    ``synchronise`` adds the metrics of multi-reference synchronisation (``sync_`` prefix;
+    :mod:`sparsepose_lite.model.synchronise`).
     """
     import torch
 
     from ..data.dataset import OnTheFlyDataset, collate
     from ..metrics import METRIC_KEYS, aggregate_metrics, camera_metrics
+    from ..model.synchronise import synchronised_poses
 
     views = tuple(views or cfg.eval_views)
     sequences = int(sequences or cfg.eval_sequences)
@@ -71,18 +75,21 @@ def evaluate_model(
             # the views are a fixed-seed random subset
             protocol="random" if frame_window else "uniform",
         )
-        records = {"final": [], "init": []}
+        records: dict[str, list] = {"final": [], "init": []}
+        if synchronise:
+            records["sync"] = []
         gen = torch.Generator(device="cpu").manual_seed(1234 + C)
         for start in range(0, n, 8):
             batch = collate([ds[i] for i in range(start, min(n, start + 8))])
             mb = to_model_batch(batch, device)
             with torch.no_grad():
                 out = model(mb["images"], mb["K"], mb["mask"], generator=gen)
+                poses = {"final": (out["R"], out["t"]), "init": (out["R_init"], out["t_init"])}
+                if synchronise:
+                    sync = synchronised_poses(model, mb["images"], mb["K"], mb["mask"], gen)
+                    poses["sync"] = (sync["R"], sync["t"])
             for b in range(len(batch["category"])):
-                for name, (R, t) in (
-                    ("final", (out["R"], out["t"])),
-                    ("init", (out["R_init"], out["t_init"])),
-                ):
+                for name, (R, t) in poses.items():
                     m = camera_metrics(
                         R[b].double().cpu(),
                         t[b].double().cpu(),
@@ -92,7 +99,7 @@ def evaluate_model(
                     records[name].append({"category": batch["category"][b], **m})
         for name, recs in records.items():
             agg = aggregate_metrics(recs)["mean"]
-            prefix = "" if name == "final" else "init_"
+            prefix = "" if name == "final" else f"{name}_"
             for k in METRIC_KEYS:
                 results[f"{prefix}{k}/C={C}"] = agg[k]
                 per_c.setdefault(f"{prefix}{k}", []).append(agg[k])

@@ -13,6 +13,8 @@ ABLATIONS = {
     "no_positional_encoding": dict(refine_positional_encoding="raw"),
     "no_pose_inputs": dict(refine_positional_encoding="none"),
     "rgb_features": dict(refine_features="rgb"),
+    "self_paired_features": dict(encoder_input="paired", refine_features="self"),
+    "gated_refiner": dict(refine_gate_deg=30.0, refine_gate_to="nearest"),
     "no_robust_kernel": dict(robust_loss=False),
     "rgb_encoder": dict(encoder="rgb"),
     "axis_angle": dict(rotation_update="axis_angle"),
@@ -196,3 +198,51 @@ def test_paired_input_sees_the_reference_view():
     assert not torch.allclose(a[:, 1:], b[:, 1:])
     with pytest.raises(ValueError, match="paired"):
         tiny_config(encoder_input="paired", encoder="rgb")
+
+
+def test_self_features_are_each_view_stacked_with_itself(batch):
+    torch.manual_seed(0)
+    model = SparsePose(tiny_config(encoder_input="paired", refine_features="self")).eval()
+    images, mask = batch["images"], batch["mask"]
+    fmap, _ = model.encode(images, mask)
+    own = model.refine_source(images, mask, fmap)
+    for b, c in [(0, 0), (0, 2), (1, 1)]:
+        alone, _ = model.encoder(torch.cat([images[b, c], images[b, c]])[None])
+        torch.testing.assert_close(own[b, c], alone[0], atol=1e-5, rtol=0)
+    # view 0 is stacked with itself either way; the other views differ from the paired map
+    torch.testing.assert_close(own[:, 0], fmap[:, 0], atol=1e-5, rtol=0)
+    assert not torch.allclose(own[:, 1], fmap[:, 1])
+
+
+def test_pretrained_refiner_features_come_from_the_file_and_stay_frozen(batch, tmp_path):
+    from sparsepose_lite.model.encoders import CNNEncoder
+    from sparsepose_lite.model.inference import load_model, save_model
+
+    cfg0 = tiny_config()
+    torch.manual_seed(1)
+    donor = CNNEncoder(cfg0.cnn_channels, cfg0.feature_dim, cfg0.global_dim)
+    path = tmp_path / "enc.pt"
+    torch.save({"encoder": donor.state_dict()}, path)
+    cfg = tiny_config(refine_features="pretrained", refine_encoder_weights=str(path))
+    model = SparsePose(cfg).train()
+    assert not model.refine_encoder.training
+    torch.testing.assert_close(
+        model.refine_encoder.state_dict()["to_features.weight"],
+        donor.state_dict()["to_features.weight"],
+    )
+    assert model.encoder.to_features is None  # nothing samples E_init's map
+    loss, _ = model.loss_fn(model(batch, generator=_gen()), batch)
+    loss.backward()
+    assert all(p.grad is None for p in model.refine_encoder.parameters())
+    assert model.refiner.e_refine.weight.grad is not None
+    # the checkpoint carries the weights: it loads after the file is gone
+    save_model(model, tmp_path / "model.pt")
+    path.unlink()
+    loaded = load_model(tmp_path / "model.pt")
+    torch.testing.assert_close(
+        loaded(batch, generator=_gen())["R"], model.eval()(batch, generator=_gen())["R"]
+    )
+    with pytest.raises(ValueError, match="refine_encoder_weights"):
+        tiny_config(refine_features="pretrained")
+    with pytest.raises(ValueError, match="encoder_input='paired'"):
+        tiny_config(refine_features="self")

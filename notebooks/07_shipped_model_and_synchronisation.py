@@ -1,0 +1,357 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 07 · The shipped model, and every view as the reference
+#
+# The package ships a SparsePose checkpoint trained by its own code on the synthetic world
+# (`sparsepose_lite/checkpoints/MODEL_CARD.md`). This notebook shows what it can and cannot do,
+# and a test-time procedure that makes it better without any training. The procedure runs the
+# model once with each view as the reference, then *synchronises* the rotations.
+#
+# **What you will learn**
+#
+# 1. How to load the shipped checkpoint and predict the poses of C images with known intrinsics.
+# 2. How its accuracy depends on how far apart the views are: short arcs versus the whole orbit.
+# 3. Why a relative rotation that the model predicts as *short* is more trustworthy.
+# 4. Rotation synchronisation, by hand for two views, then with robust weights.
+# 5. What synchronising C reference passes buys on the whole orbit, and where it stops.
+#
+# Everything comes from the installed package; about a minute on a CPU.
+
+# %%
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from sparsepose_lite import viz
+from sparsepose_lite.alignment import apply_similarity, umeyama
+from sparsepose_lite.cameras import camera_centers
+from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
+from sparsepose_lite.metrics import camera_metrics
+from sparsepose_lite.model import load_model, predict_poses, shipped_checkpoint
+from sparsepose_lite.model.synchronise import (
+    all_reference_poses,
+    synchronise_rotations,
+    synchronised_poses,
+)
+from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle
+from sparsepose_lite.train import RunConfig, evaluate_model
+from sparsepose_lite.train.monitor import to_model_batch
+
+torch.set_num_threads(2)
+torch.manual_seed(0)
+plt.rcParams["figure.dpi"] = 80
+
+# %% [markdown]
+# ## 1. Predicting poses with the shipped checkpoint
+#
+# `load_model` rebuilds the model from the file (its config is stored inside, and it loads with
+# `weights_only=True`). `predict_poses` takes C images of one object and their pixel
+# intrinsics. It returns world-to-camera rotations and translations in the OpenCV convention,
+# in the *canonical frame*: camera 0 at the identity, looking at the object centre from
+# distance 1 (notebook 01).
+#
+# The test images come from the world's held-out categories (the model never saw them): nine
+# views spread over the whole orbit, the uniform protocol of the evaluation.
+
+# %%
+model = load_model(shipped_checkpoint())
+cfg = model.cfg
+n_params = sum(p.numel() for p in model.parameters())
+print(
+    f"{n_params / 1e6:.2f} M parameters; input {cfg.image_size}x{cfg.image_size}, "
+    f"encoder {cfg.encoder} ({cfg.encoder_input} input), {cfg.refine_steps} refinement steps"
+)
+
+
+def test_batch(C, n, frame_window=None, seed=0):
+    """n held-out sequences of C views: the model's batch dict (canonical ground truth) and
+    the sequences' categories."""
+    ds = OnTheFlyDataset(
+        split="test",
+        num_views=C,
+        image_size=cfg.image_size,
+        length=n,
+        mode="eval",
+        seed=seed,
+        frame_window=frame_window,
+        protocol="random" if frame_window else "uniform",
+    )
+    samples = collate([ds[i] for i in range(n)])
+    return to_model_batch(samples, "cpu"), samples["category"], samples
+
+
+batch, cats, raw = test_batch(C=9, n=16, seed=7)
+out = predict_poses(model, batch["images"][0], batch["K"][0])
+m = camera_metrics(out["R"], out["t"], batch["R"][0], batch["t"][0])
+print(f"{cats[0]}: RRA@15 {m['rra@15']:.2f}, RRA@30 {m['rra@30']:.2f}, CC@0.2 {m['cc@0.2']:.2f}")
+fig, _ = viz.image_grid(
+    batch["images"][0], ncols=9, size=1.0, titles=[f"view {i}" for i in range(9)]
+)
+plt.show()
+
+# %%
+assert torch.equal(out["R"][0], torch.eye(3)) and torch.equal(out["t"][0], torch.zeros(3))
+
+# %% [markdown]
+# ## 2. Short arcs and the whole orbit
+#
+# The same model scored on views drawn from windows of consecutive orbit frames (6 frames are
+# about 11–22° of orbit, 40 frames 72–144°) and from the whole orbit (8 test categories, 2
+# sequences each, C = 5):
+
+# %%
+acc = {}
+for window in (6, 15, 40, None):
+    r = evaluate_model(
+        model, RunConfig(eval_sequences=2, eval_views=(5,)), "cpu", frame_window=window
+    )
+    acc[window or "whole"] = r["rra@15"]
+    print(f"views from {str(window or 'the whole orbit'):>15s}: RRA@15 {100 * r['rra@15']:5.1f} %")
+
+# %% [markdown]
+# It is accurate where the views overlap and poor where they do not. On the whole orbit, two
+# views can see the object from opposite sides, and their relative rotation must be read from
+# the object's shape rather than from shared texture. A 64-pixel CNN trained for about two
+# CPU hours has not learned that. (The paper uses DINO features at 224 pixels and days on GPUs.)
+
+# %%
+assert acc[6] > 0.8 and acc["whole"] < acc[40] < acc[6]
+
+# %% [markdown]
+# ## 3. Which of its estimates to trust
+#
+# The model compares every view with view 0 (the paired encoder stacks each image with the
+# reference image). So it can be asked again with another reference: swap views 0 and r, and it
+# returns every view's rotation in the frame of view r, an estimate of `R_i R_r^T`.
+# `all_reference_poses` does this for every r, as one batch. For 16 whole-orbit sequences of
+# C = 9 that gives 16 · 9 · 8 = 1152 estimates. How often is each one within 15° of the truth,
+# as a function of the angle the model predicts?
+
+# %%
+with torch.no_grad():
+    M, _ = all_reference_poses(model, batch["images"], batch["K"], batch["mask"])
+R_gt = batch["R"]
+M_true = R_gt[:, None, :] @ R_gt[:, :, None].transpose(-1, -2)  # [b, r, i] = R_i R_r^T
+off = ~torch.eye(9, dtype=torch.bool).expand(16, 9, 9)
+pred_deg = torch.rad2deg(geodesic_angle(M, torch.eye(3)))[off]
+err_deg = torch.rad2deg(geodesic_angle(M, M_true))[off]
+bins = [0, 30, 60, 90, 120, 180]
+rates = []
+for lo, hi in zip(bins[:-1], bins[1:], strict=True):
+    sel = (pred_deg >= lo) & (pred_deg < hi)
+    rate = float((err_deg[sel] < 15).float().mean()) if sel.any() else float("nan")
+    rates.append(rate)
+    n_sel = int(sel.sum())
+    print(f"predicted {lo:3d}-{hi:3d} deg: {n_sel:4d} estimates, {100 * rate:5.1f} % within 15°")
+
+fig, ax = plt.subplots(figsize=(4.5, 3))
+ax.scatter(pred_deg, err_deg, s=3, alpha=0.4)
+ax.axhline(15, color="k", lw=0.8, ls="--")
+ax.set_xlabel("predicted relative rotation (deg)")
+ax.set_ylabel("error (deg)")
+ax.set_title("one estimate per (reference, view) pair")
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# Estimates the model calls short are right far more often than those it calls long. So when a
+# view's rotation is measured from several references, the short measurements should count more.
+
+# %%
+assert rates[0] > 2 * rates[-2]
+
+# %% [markdown]
+# ## 4. Synchronisation, by hand
+#
+# Write `M[r, i]` for pass r's estimate of `R_i R_r^T`. Every pair of views is measured twice,
+# once from each end, and each view from every other one. *Rotation synchronisation* looks for
+# the rotations `R_i` (`R_0 = I`) that agree best with all the measurements.
+#
+# Take two views. Pass 0 says `R_1 = M[0, 1] = Rz(30°)`. Pass 1 says `R_0 R_1^T = M[1, 0] =
+# Rz(-50°)`, so `R_1 = Rz(50°)`. The chordal average of the two candidates is their sum
+# projected back to a rotation (the nearest rotation by SVD). For two rotations about one axis
+# it is the rotation half way, `Rz(40°)`:
+
+
+# %%
+def rz(deg):
+    return axis_angle_to_matrix(torch.tensor([0.0, 0.0, math.radians(deg)]))
+
+
+cand_a, cand_b = rz(30), rz(-50).T  # R_1 from pass 0, and from pass 1
+U, _, Vh = torch.linalg.svd(cand_a + cand_b)
+R1 = U @ Vh
+print(f"average: Rz({math.degrees(math.atan2(R1[1, 0], R1[0, 0])):.1f} deg)")
+M2 = torch.stack([torch.stack([torch.eye(3), rz(30)]), torch.stack([rz(-50), torch.eye(3)])])
+R_pkg = synchronise_rotations(
+    M2[None], torch.ones(1, 2, dtype=torch.bool), sigma_deg=0, prior_deg=0
+)
+assert (
+    float(geodesic_angle(R_pkg[0, 1], rz(40))) < 1e-4 and float(geodesic_angle(R1, rz(40))) < 1e-4
+)
+
+# %% [markdown]
+# With C views, each view is updated in turn from its `2 (C - 1)` measurements
+# (`R_i <- proj(sum_r w_ri M[r, i] R_r + sum_j w_ij M[i, j]^T R_j)`), for a few sweeps. The
+# weights `w` are where the robustness is:
+#
+# * a **prior** `exp(-(angle(M[r, i]) / 75°)^2)` that trusts measurements predicted as short
+#   (section 3);
+# * a **robust (Cauchy) weight** `1 / (1 + (residual / 20°)^2)`, recomputed every sweep from
+#   how far each measurement is from the current solution, so that agreeing measurements
+#   outvote wrong ones.
+#
+# The solver starts from the reference pass that agrees best with all the others. A bad start
+# can put a consistent group of views in the wrong place as a whole, and per-view sweeps cannot
+# move the group back.
+
+# %% [markdown]
+# ## 5. What synchronisation buys
+#
+# The same 16 whole-orbit sequences, one pass (view 0 as the reference, what the model
+# returns) against the nine passes synchronised (`synchronised_poses`; also
+# `predict_poses(..., synchronise=True)` and the evaluation method `sparsepose-sync`):
+
+# %%
+with torch.no_grad():
+    sync = synchronised_poses(model, batch["images"], batch["K"], batch["mask"])
+scores = {"one pass": [], "synchronised": []}
+for b in range(16):
+    for name, (R, t) in (
+        ("one pass", (sync["R_single"][b], sync["t_single"][b])),
+        ("synchronised", (sync["R"][b], sync["t"][b])),
+    ):
+        scores[name].append(camera_metrics(R, t, batch["R"][b], batch["t"][b]))
+for name, ms in scores.items():
+    print(
+        f"{name:13s}: RRA@15 {100 * np.mean([x['rra@15'] for x in ms]):5.1f} %, "
+        f"RRA@30 {100 * np.mean([x['rra@30'] for x in ms]):5.1f} %, "
+        f"CC@0.2 {100 * np.mean([x['cc@0.2'] for x in ms]):5.1f} %"
+    )
+
+# %% [markdown]
+# Camera centres seen from above for three of the sequences (the world frame, z up), the
+# prediction aligned to the truth by the similarity of the CC metric (hollow: truth, orange:
+# prediction, a red line per camera's error). The scores above the panels are RRA@15:
+
+# %%
+fig, axs = plt.subplots(2, 3, figsize=(8, 5.4))
+for col, b in enumerate((0, 1, 2)):
+    c_gt = camera_centers(raw["R"][b].double(), raw["t"][b].double())  # world frame
+    for row, (name, key) in enumerate((("one pass", "_single"), ("synchronised", ""))):
+        c_est = camera_centers(sync["R" + key][b].double(), sync["t" + key][b].double())
+        s_, A_, b_ = umeyama(c_est, c_gt)
+        rra = scores[name][b]["rra@15"]
+        viz.plot_center_errors_xy(
+            axs[row, col],
+            apply_similarity(s_, A_, b_, c_est),
+            c_gt,
+            title=f"{cats[b]}, {name}: {rra:.2f}",
+        )
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# On 16 sequences the camera-centre score moves by a few points either way (translations keep
+# pass 0's offsets; only the rotations are synchronised). On the package's larger evaluation
+# (`docs/learnability.md`, section 10), synchronisation adds
+# about 6 points of RRA@15 on the whole orbit (11 at C = 9) and 8 points on 40-frame windows,
+# and the gain grows with C: more views give more paths between far views. It cannot create
+# what no pass knows. Where every pass is wrong about a view, the synchronised answer is wrong
+# too; at C = 3 there are few paths, and the gain is small.
+
+# %%
+mean = {k: np.mean([x["rra@15"] for x in v]) for k, v in scores.items()}
+assert mean["synchronised"] > mean["one pass"]
+
+# %% [markdown]
+# ## Summary
+#
+# * The shipped checkpoint predicts canonical poses for C images with known K
+#   (`predict_poses`). It is accurate on short arcs and far from the paper on the whole orbit.
+# * The model is more often right about relative rotations it predicts as short.
+# * Running it once per reference view measures every relative rotation from both ends.
+#   Synchronising those measurements, with a short-edge prior and robust weights, gives one
+#   consistent set of rotations and more accuracy on wide baselines, with no training and at C
+#   times the cost.
+#
+# ## Exercises
+#
+# Each exercise has a check cell: fill in (replace `None`), rerun the check.
+#
+# **1.** Turn off the prior (`prior_deg=0`) and, separately, the robust weight
+# (`sigma_deg=0`) in `synchronise_rotations(M, batch["mask"], ...)`. Store the mean RRA@15
+# over the 16 sequences of section 5 (translations as in `synchronised_poses`:
+# `t = t_single + R_single[..., :, 2] - R[..., :, 2]`) in a dict
+# `ablation = {"no prior": ..., "no robust weight": ...}`. Which ingredient matters more here?
+
+# %%
+ablation = None  # your result here
+
+
+def check_exercise_1(values):
+    ref = {}
+    for name, kw in (("no prior", dict(prior_deg=0)), ("no robust weight", dict(sigma_deg=0))):
+        R = synchronise_rotations(M, batch["mask"], **kw)
+        t = sync["t_single"] + sync["R_single"][..., :, 2] - R[..., :, 2]
+        t[:, 0] = 0
+        ref[name] = np.mean(
+            [camera_metrics(R[b], t[b], batch["R"][b], batch["t"][b])["rra@15"] for b in range(16)]
+        )
+    for k in ref:
+        assert math.isclose(float(values[k]), ref[k], abs_tol=1e-6), (k, values[k], ref[k])
+    print(f"exercise 1: correct ({ {k: round(100 * v, 1) for k, v in ref.items()} } %)")
+
+
+if ablation is None:
+    print("exercise 1: not attempted yet")
+else:
+    check_exercise_1(ablation)
+
+# %% [markdown]
+# **2.** The gain should grow with the number of views. For C = 3 and C = 9, build 16 new
+# whole-orbit sequences each (`test_batch(C, 16, seed=11)[0]`) and store in `gain_by_C` the mean
+# RRA@15 of `synchronised_poses` minus that of one pass, `{3: ..., 9: ...}`.
+
+# %%
+gain_by_C = None  # your result here
+
+
+def check_exercise_2(values):
+    for C in (3, 9):
+        bt, _, _ = test_batch(C, 16, seed=11)
+        with torch.no_grad():
+            o = synchronised_poses(model, bt["images"], bt["K"], bt["mask"])
+        g = np.mean(
+            [
+                camera_metrics(o["R"][b], o["t"][b], bt["R"][b], bt["t"][b])["rra@15"]
+                - camera_metrics(o["R_single"][b], o["t_single"][b], bt["R"][b], bt["t"][b])[
+                    "rra@15"
+                ]
+                for b in range(16)
+            ]
+        )
+        assert math.isclose(float(values[C]), g, abs_tol=1e-6), (C, values[C], g)
+    print("exercise 2: correct")
+
+
+if gain_by_C is None:
+    print("exercise 2: not attempted yet")
+else:
+    check_exercise_2(gain_by_C)
