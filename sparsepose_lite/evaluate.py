@@ -547,10 +547,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--methods",
         nargs="+",
         default=["identity", "random", "opencv", "colmap"],
-        help="comma- or space-separated: identity random opencv colmap sparsepose init",
+        help="comma- or space-separated: identity random opencv colmap sparsepose init "
+        "sparsepose-sync",
     )
     parser.add_argument(
-        "--checkpoint", default=None, help="model weights (needed by sparsepose and init)"
+        "--checkpoint", default=None, help="model weights (needed by the learned methods)"
     )
     parser.add_argument(
         "--views", default="3-9", help="numbers of views C: a range 3-9 or a list 3,5,9"
