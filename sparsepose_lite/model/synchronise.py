@@ -28,7 +28,7 @@ Translations keep the reference pass's offsets from the look-at configuration:
 ``t = e_z - R e_z + offset``; see :mod:`sparsepose_lite.model.initializer`).
 
 Measured in ``docs/learnability.md`` (section 10): on the whole orbit of held-out categories
-the shipped checkpoint's RRA@15 rises from 18 to 27 % at C = 9. The cost is C forward passes
+the shipped checkpoint's RRA@15 rises from 18 to 29 % at C = 9. The cost is C forward passes
 (run as one batch).
 
 Example:
