@@ -41,7 +41,7 @@ import torch
 from sparsepose_lite import viz
 from sparsepose_lite.alignment import apply_similarity, umeyama
 from sparsepose_lite.cameras import camera_centers
-from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
+from sparsepose_lite.data.dataset import collate
 from sparsepose_lite.metrics import camera_metrics
 from sparsepose_lite.model import load_model, predict_poses, shipped_checkpoint
 from sparsepose_lite.model.synchronise import (
@@ -50,7 +50,7 @@ from sparsepose_lite.model.synchronise import (
     synchronised_poses,
 )
 from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle
-from sparsepose_lite.train import RunConfig, evaluate_model
+from sparsepose_lite.train import RunConfig, evaluate_model, heldout_dataset
 from sparsepose_lite.train.monitor import to_model_batch
 
 torch.set_num_threads(2)
@@ -79,24 +79,15 @@ print(
 )
 
 
-def test_batch(C, n, frame_window=None, seed=0):
-    """n held-out sequences of C views: the model's batch dict (canonical ground truth) and
-    the sequences' categories."""
-    ds = OnTheFlyDataset(
-        split="test",
-        num_views=C,
-        image_size=cfg.image_size,
-        length=n,
-        mode="eval",
-        seed=seed,
-        frame_window=frame_window,
-        protocol="random" if frame_window else "uniform",
-    )
-    samples = collate([ds[i] for i in range(n)])
+def test_batch(C, sequences, frame_window=None, seed=0):
+    """``sequences`` held-out sequences per test category, C views each: the model's batch dict
+    (canonical ground truth), the categories, and the collated samples (world-frame poses)."""
+    ds = heldout_dataset(C, sequences, cfg.image_size, frame_window=frame_window, seed=seed)
+    samples = collate([ds[i] for i in range(len(ds))])
     return to_model_batch(samples, "cpu"), samples["category"], samples
 
 
-batch, cats, raw = test_batch(C=9, n=16, seed=7)
+batch, cats, raw = test_batch(C=9, sequences=2, seed=7)  # 2 x 8 categories
 out = predict_poses(model, batch["images"][0], batch["K"][0])
 m = camera_metrics(out["R"], out["t"], batch["R"][0], batch["t"][0])
 print(f"{cats[0]}: RRA@15 {m['rra@15']:.2f}, RRA@30 {m['rra@30']:.2f}, CC@0.2 {m['cc@0.2']:.2f}")
@@ -326,8 +317,8 @@ else:
 
 # %% [markdown]
 # **2.** The gain should grow with the number of views. For C = 3 and C = 9, build 16 new
-# whole-orbit sequences each (`test_batch(C, 16, seed=11)[0]`) and store in `gain_by_C` the mean
-# RRA@15 of `synchronised_poses` minus that of one pass, `{3: ..., 9: ...}`.
+# whole-orbit sequences each (`test_batch(C, 2, seed=11)[0]`, 2 per category) and store in
+# `gain_by_C` the mean RRA@15 of `synchronised_poses` minus that of one pass, `{3: ..., 9: ...}`.
 
 # %%
 gain_by_C = None  # your result here
@@ -335,7 +326,7 @@ gain_by_C = None  # your result here
 
 def check_exercise_2(values):
     for C in (3, 9):
-        bt, _, _ = test_batch(C, 16, seed=11)
+        bt, _, _ = test_batch(C, 2, seed=11)
         with torch.no_grad():
             o = synchronised_poses(model, bt["images"], bt["K"], bt["mask"])
         g = np.mean(

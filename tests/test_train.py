@@ -340,3 +340,16 @@ def test_set_adds_to_the_presets_switches():
     assert base.model_overrides["encoder_input"] == "paired"
     cfg = config_from_args(p.parse_args(["--out", "x", "--set", "robust_loss=false"]))
     assert cfg.model_overrides == {**base.model_overrides, "robust_loss": False}
+
+
+def test_heldout_dataset_is_the_fixed_evaluation_set():
+    from sparsepose_lite.train import heldout_dataset
+    from sparsepose_lite.world import TEST_CATEGORIES
+
+    ds = heldout_dataset(4, 2, image_size=32)
+    assert len(ds) == 2 * len(TEST_CATEGORIES)
+    a, b = ds[3], heldout_dataset(4, 2, image_size=32)[3]
+    assert torch.equal(a["images"], b["images"]) and a["images"].shape == (4, 3, 32, 32)
+    assert not torch.equal(a["images"], heldout_dataset(4, 2, image_size=32, seed=1)[3]["images"])
+    frames = heldout_dataset(5, 1, image_size=32, frame_window=6)[0]["frame_indices"]
+    assert int(frames.max() - frames.min()) < 6  # within 6 consecutive frames

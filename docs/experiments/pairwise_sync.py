@@ -10,13 +10,12 @@ import sys
 
 import torch
 
-from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
+from sparsepose_lite.data.dataset import collate
 from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
 from sparsepose_lite.model.inference import load_model
 from sparsepose_lite.model.synchronise import all_reference_poses, synchronise_rotations
-from sparsepose_lite.train import RunConfig
+from sparsepose_lite.train import RunConfig, heldout_dataset
 from sparsepose_lite.train.monitor import to_model_batch
-from sparsepose_lite.world import TEST_CATEGORIES
 
 torch.set_num_threads(2)
 model = load_model(sys.argv[1]).eval()
@@ -39,17 +38,8 @@ def pair_measurements(images, K, mask):
 
 
 for C in (3, 5, 9):
-    n = 8 * len(TEST_CATEGORIES)
-    ds = OnTheFlyDataset(
-        split="test",
-        num_views=C,
-        image_size=cfg.image_size,
-        length=n,
-        mode="eval",
-        seed=10_000 + C,
-        frame_window=window,
-        protocol="random" if window else "uniform",
-    )
+    ds = heldout_dataset(C, 8, cfg.image_size, frame_window=window)
+    n = len(ds)
     recs = {"one pass": [], "C-view passes": [], "two-view passes": [], "both": []}
     for start in range(0, n, 8):
         batch = collate([ds[i] for i in range(start, min(n, start + 8))])

@@ -12,13 +12,12 @@ import time
 
 import torch
 
-from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
+from sparsepose_lite.data.dataset import collate
 from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
 from sparsepose_lite.model.inference import load_model
 from sparsepose_lite.model.synchronise import synchronise_rotations
-from sparsepose_lite.train import RunConfig
+from sparsepose_lite.train import RunConfig, heldout_dataset
 from sparsepose_lite.train.monitor import to_model_batch
-from sparsepose_lite.world import TEST_CATEGORIES
 
 torch.set_num_threads(1)
 base, ref = load_model(sys.argv[1]).eval(), load_model(sys.argv[2]).eval()
@@ -40,17 +39,8 @@ def init_passes(images, K, mask):
 for window in (15, 40, None):
     tot = {k: [] for k in variants}
     for C in (3, 5, 9):
-        n = 8 * len(TEST_CATEGORIES)
-        ds = OnTheFlyDataset(
-            split="test",
-            num_views=C,
-            image_size=cfg.image_size,
-            length=n,
-            mode="eval",
-            seed=10_000 + C,
-            frame_window=window,
-            protocol="random" if window else "uniform",
-        )
+        ds = heldout_dataset(C, 8, cfg.image_size, frame_window=window)
+        n = len(ds)
         recs = {k: [] for k in variants}
         t0 = time.time()
         for start in range(0, n, 8):

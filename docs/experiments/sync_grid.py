@@ -5,13 +5,12 @@ import time
 
 import torch
 
-from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
+from sparsepose_lite.data.dataset import collate
 from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
 from sparsepose_lite.model.inference import load_model
 from sparsepose_lite.model.synchronise import all_reference_poses, synchronise_rotations
-from sparsepose_lite.train import RunConfig
+from sparsepose_lite.train import RunConfig, heldout_dataset
 from sparsepose_lite.train.monitor import to_model_batch
-from sparsepose_lite.world import TEST_CATEGORIES
 
 torch.set_num_threads(1)
 model = load_model(sys.argv[1]).eval()
@@ -28,18 +27,8 @@ grid = {
 }
 tot = {k: [] for k in grid}
 for C in views:
-    n = 8 * len(TEST_CATEGORIES)
-    ds = OnTheFlyDataset(
-        split="test",
-        num_views=C,
-        image_size=cfg.image_size,
-        length=n,
-        n_frames=cfg.n_frames,
-        mode="eval",
-        seed=10_000 + C,
-        frame_window=window,
-        protocol="random" if window else "uniform",
-    )
+    ds = heldout_dataset(C, 8, cfg.image_size, frame_window=window)
+    n = len(ds)
     gen = torch.Generator().manual_seed(1234 + C)
     recs = {k: [] for k in grid}
     t0 = time.time()

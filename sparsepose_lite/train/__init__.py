@@ -44,7 +44,7 @@ from .loop import (
     to_model_batch,
     train,
 )
-from .monitor import evaluate_model, plot_learning_curve
+from .monitor import evaluate_model, heldout_dataset, plot_learning_curve
 
 __all__ = [
     "RUN_PRESETS",
@@ -59,6 +59,7 @@ __all__ = [
     "evaluate_model",
     "frame_window_at",
     "get_run_preset",
+    "heldout_dataset",
     "main",
     "parse_curriculum",
     "plot_learning_curve",

@@ -26,6 +26,38 @@ def to_model_batch(sample: dict[str, Any], device) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- evaluation
 
 
+def heldout_dataset(
+    C: int,
+    sequences: int,
+    image_size: int = 64,
+    n_frames: int = 100,
+    split: str = "test",
+    frame_window: int | None = None,
+    seed: int | None = None,
+):
+    """The sequences :func:`evaluate_model` scores: ``sequences`` per category of ``split``, C
+    views each, rendered on the fly with a fixed seed (``10_000 + C`` unless given).
+
+    Views span the whole orbit (RelPose's uniform protocol), or, with ``frame_window``, are a
+    fixed-seed random subset of that many consecutive orbit frames.
+    """
+    from ..data.dataset import OnTheFlyDataset
+    from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
+
+    cats = TEST_CATEGORIES if split == "test" else TRAIN_CATEGORIES
+    return OnTheFlyDataset(
+        split=split,
+        num_views=C,
+        image_size=image_size,
+        length=sequences * len(cats),
+        n_frames=n_frames,
+        mode="eval",
+        seed=10_000 + C if seed is None else seed,
+        frame_window=frame_window,
+        protocol="random" if frame_window else "uniform",
+    )
+
+
 def evaluate_model(
     model,
     cfg: RunConfig,
@@ -48,7 +80,7 @@ def evaluate_model(
     """
     import torch
 
-    from ..data.dataset import OnTheFlyDataset, collate
+    from ..data.dataset import collate
     from ..metrics import METRIC_KEYS, aggregate_metrics, camera_metrics
     from ..model.synchronise import synchronised_poses
 
@@ -59,22 +91,8 @@ def evaluate_model(
     results: dict[str, float] = {}
     per_c: dict[str, list[float]] = {}
     for C in views:
-        from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
-
-        n = sequences * len(TEST_CATEGORIES if split == "test" else TRAIN_CATEGORIES)
-        ds = OnTheFlyDataset(
-            split=split,
-            num_views=C,
-            image_size=cfg.image_size,
-            length=n,
-            n_frames=cfg.n_frames,
-            mode="eval",
-            seed=10_000 + C,
-            frame_window=frame_window,
-            # RelPose's uniform protocol spans the whole orbit; inside a window
-            # the views are a fixed-seed random subset
-            protocol="random" if frame_window else "uniform",
-        )
+        ds = heldout_dataset(C, sequences, cfg.image_size, cfg.n_frames, split, frame_window)
+        n = len(ds)
         records: dict[str, list] = {"final": [], "init": []}
         if synchronise:
             records["sync"] = []
