@@ -247,7 +247,9 @@ def predict_poses(
     was_training = model.training
     model.eval()
     try:
-        out = model(batch_images, batch_K, mask, generator=gen)
+        out: dict[str, torch.Tensor] = {}
+        if return_steps or not synchronise:  # synchronising runs the reference pass itself
+            out = model(batch_images, batch_K, mask, generator=gen)
         if synchronise:
             gen = torch.Generator(device=device).manual_seed(seed)
             out.update(synchronised_poses(model, batch_images, batch_K, mask, generator=gen))
