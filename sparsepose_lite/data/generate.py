@@ -18,7 +18,9 @@ Guarantees:
 * Interrupting is safe: a sequence is written into a temporary folder that is renamed into
   place when complete (its ``sequence_part.json`` is the done marker), so a rerun skips
   finished sequences and redoes the rest. The category annotations are rebuilt from those
-  parts at the end, each written atomically.
+  parts at the end, each written atomically. They index every finished sequence of the root:
+  a rerun that asks for fewer sequences per category (``reproduce --quick`` on a root that
+  ``--full`` filled) keeps the others listed.
 * Fast: sequences are rendered and encoded by a pool of worker processes (``--workers``).
 """
 
@@ -362,10 +364,15 @@ def generate(
     finally:
         bar.close()
 
-    n_frames = 0
+    n_frames, total = 0, 0
     for c in cats:
         names = [sequence_name(c, i, seed) for i in range(sequences_per_category)]
+        # finished sequences of an earlier, larger run stay indexed: asking for fewer never
+        # hides sequences the root already holds
+        while (out / c / sequence_name(c, len(names), seed) / PART_FILE).is_file():
+            names.append(sequence_name(c, len(names), seed))
         n_frames += write_category_annotations(out, c, names, split)
+        total += len(names)
     return {
         "sequences": total,
         "frames": n_frames,

@@ -155,6 +155,19 @@ def test_interrupted_run_resumes(fake, tmp_path, monkeypatch):
     assert tree_digest(out) == tree_digest(tmp_path / "ref")  # the resumed set equals a clean one
 
 
+def test_asking_for_fewer_keeps_the_finished_sequences_indexed(fake, tmp_path):
+    # regression: `reproduce --quick` (1 per category) after `--full` (13) rebuilt the
+    # annotations from the first sequence only, and the other 12 vanished from the index
+    _run(tmp_path, sequences_per_category=3)
+    full = tree_digest(tmp_path)
+    summary = _run(tmp_path, sequences_per_category=1)
+    assert summary["written"] == 0 and summary["sequences"] == 3 * 2  # 2 fake categories
+    assert [s.sequence_name for s in co3d.load_category(tmp_path, "ball")] == [
+        gen.sequence_name("ball", i, 5) for i in range(3)
+    ]
+    assert tree_digest(tmp_path) == full
+
+
 def test_settings_mismatch_refuses_to_mix(fake, tmp_path):
     _run(tmp_path)
     with pytest.raises(ValueError, match=r"other settings .*image_size"):
