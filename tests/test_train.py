@@ -353,3 +353,23 @@ def test_heldout_dataset_is_the_fixed_evaluation_set():
     assert not torch.equal(a["images"], heldout_dataset(4, 2, image_size=32, seed=1)[3]["images"])
     frames = heldout_dataset(5, 1, image_size=32, frame_window=6)[0]["frame_indices"]
     assert int(frames.max() - frames.min()) < 6  # within 6 consecutive frames
+
+
+def test_evaluate_model_feeds_the_model_its_own_input_size(monkeypatch):
+    # a 32-px model scored under a RunConfig whose image_size is the default 64
+    from sparsepose_lite.model import SparsePose
+    from sparsepose_lite.model.config import get_preset
+    from sparsepose_lite.train import evaluate_model, monitor
+
+    model = SparsePose(get_preset("cpu").replace(**TINY_MODEL, image_size=32))
+    sizes, real = [], monitor.heldout_dataset
+
+    def spy(C, sequences, image_size, *args):
+        sizes.append(image_size)
+        return real(C, sequences, image_size, *args)
+
+    monkeypatch.setattr(monitor, "heldout_dataset", spy)
+    cfg = RunConfig(eval_sequences=1, eval_views=(3,), n_frames=20)
+    assert cfg.image_size == 64
+    res = evaluate_model(model, cfg, "cpu")
+    assert sizes == [32] and 0.0 <= res["rra@15"] <= 1.0

@@ -72,7 +72,8 @@ def evaluate_model(
 
     For each C in ``views`` and each category, ``sequences`` sequences; metrics per sequence by
     :func:`sparsepose_lite.metrics.camera_metrics`, then averaged per category, then over
-    categories. Returns ``{"rra@15/C=3": ..., "rra@15": mean over C, ...}`` for the refined
+    categories, at the model's input side (``model.cfg.image_size``). Returns
+    ``{"rra@15/C=3": ..., "rra@15": mean over C, ...}`` for the refined
     output and the initial estimate (``init_`` prefix). ``frame_window`` restricts the views to
     that many consecutive orbit frames (how a curriculum's current stage is scored).
     ``synchronise`` adds the metrics of multi-reference synchronisation (``sync_`` prefix;
@@ -90,8 +91,10 @@ def evaluate_model(
     model.eval()
     results: dict[str, float] = {}
     per_c: dict[str, list[float]] = {}
+    # at the model's own input side (a RunConfig's default of 64 must not shrink a 96-px model)
+    size = int(getattr(getattr(model, "cfg", None), "image_size", cfg.image_size))
     for C in views:
-        ds = heldout_dataset(C, sequences, cfg.image_size, cfg.n_frames, split, frame_window)
+        ds = heldout_dataset(C, sequences, size, cfg.n_frames, split, frame_window)
         n = len(ds)
         records: dict[str, list] = {"final": [], "init": []}
         if synchronise:
