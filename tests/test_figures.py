@@ -382,3 +382,100 @@ def test_cli_figures(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "metrics.csv" in err[0]
     assert cli.main(["figures", "--results", str(results), "--only", "fig9"]) == 2
+
+
+# ----------------------------------------------------------------------------- angles
+
+
+def _rz(deg):
+    from sparsepose_lite.rotations import axis_angle_to_matrix
+
+    return axis_angle_to_matrix(torch.tensor([0.0, 0.0, float(deg)], dtype=torch.float64).deg2rad())
+
+
+def test_pair_errors_by_angle_hand_worked():
+    # cameras at yaw 0, 30 and 100 degrees; camera 2 predicted at 70: pairs (0,1) (0,2) (1,2)
+    R_gt = torch.stack([_rz(0), _rz(30), _rz(100)])
+    R_pred = torch.stack([_rz(0), _rz(30), _rz(70)])
+    true, err = fg.pair_errors_by_angle(R_pred, R_gt)
+    assert true.tolist() == pytest.approx([30, 100, 70], abs=1e-6)
+    assert err.tolist() == pytest.approx([0, 30, 30], abs=1e-6)
+    _, err = fg.pair_errors_by_angle(R_pred, R_gt, torch.tensor([True, True, False]))
+    assert err[0] == pytest.approx(0, abs=1e-6) and torch.isinf(err[1:]).all()
+
+
+def _oracle_records(root, views=(3, 4)):
+    """Records whose poses are the ground truth (in the dataset's canonical frame)."""
+    from sparsepose_lite.data.dataset import CO3DDataset
+
+    recs = []
+    for C in views:
+        ds = CO3DDataset(root, num_views=C, image_size=16, mode="eval", check_files=False)
+        for i, s in enumerate(ds.sequences):
+            sample = ds[i]
+            recs.append(
+                {
+                    "method": "oracle",
+                    "views": C,
+                    "category": s.category,
+                    "sequence": s.sequence_name,
+                    "frame_numbers": sample["frame_numbers"].tolist(),
+                    "R": sample["R"].tolist(),
+                    "cameras_registered": [True] * C,
+                }
+            )
+    return recs
+
+
+def test_accuracy_by_angle_oracle_identity_and_swapped_frames(tiny):
+    root = tiny / "root"
+    oracle = _oracle_records(root)
+    rows = fg.accuracy_by_angle(oracle, root, bins=(0, 15, 180))
+    assert {r["angle"] for r in rows} == {"0-15", "15-180"}
+    assert sum(r["pairs"] for r in rows) == 2 * (3 + 6)  # 2 sequences x (3 + 6 pairs)
+    assert all(r["accuracy"] == 1.0 for r in rows if r["pairs"])  # the frames map right
+    # the identity guess errs by exactly the true angle: right below 15 degrees, wrong above
+    ident = [
+        {**r, "method": "identity", "R": torch.eye(3).expand(r["views"], 3, 3).tolist()}
+        for r in oracle
+    ]
+    rows = {r["angle"]: r for r in fg.accuracy_by_angle(ident, root, bins=(0, 15, 180))}
+    assert rows["15-180"]["pairs"] > 0 and rows["15-180"]["accuracy"] == 0.0
+    assert rows["0-15"]["pairs"] == 0 or rows["0-15"]["accuracy"] == 1.0
+    # frame numbers that do not match the poses (two cameras swapped) are caught as errors
+    swapped = [
+        {
+            **r,
+            "frame_numbers": [
+                r["frame_numbers"][1],
+                r["frame_numbers"][0],
+                *r["frame_numbers"][2:],
+            ],
+        }
+        for r in oracle
+    ]
+    rows = fg.accuracy_by_angle(swapped, root, bins=(0, 180))
+    assert rows[0]["accuracy"] < 1.0
+
+
+def test_make_figures_angles_from_stored_poses(tiny, tmp_path):
+    from sparsepose_lite.evaluate import RECORDS, evaluate
+
+    ev = tmp_path / "eval"
+    evaluate(tiny / "root", ["identity", "random"], [3, 4], 1, ev, progress=False)
+    # one method's records as an older evaluate wrote them: without poses
+    lines = (ev / RECORDS).read_text().splitlines()
+    stripped = []
+    for line in lines:
+        r = json.loads(line)
+        if r["method"] == "random":
+            r.pop("R")
+        stripped.append(json.dumps(r))
+    (ev / RECORDS).write_text("\n".join(stripped) + "\n")
+    res = fg.make_figures(ev, tmp_path / "figs", only=["angles"], progress=False)
+    assert (tmp_path / "figs" / "angles.png").stat().st_size > 2000
+    table = list(csv.DictReader(open(tmp_path / "figs" / "angles.csv")))
+    assert {r["method"] for r in table} == {"identity"}
+    assert sum(int(r["pairs"]) for r in table) == 2 * (3 + 6)
+    assert "random" in res["skipped"]["angles (partial)"]
+    assert "**angles**" in (tmp_path / "figs" / "README.md").read_text()

@@ -90,7 +90,7 @@ def test_report_has_the_tables_figures_machine_and_timing(run):
         assert cells == want
     # every figure linked exists, and the timing table names our method
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
-    assert len(links) == 6
+    assert len(links) == 7  # rot_trans, rot_trans_10_30, camera_centers, ablations, ..., angles
     for link in links:
         assert (out / link).is_file() and (out / link).stat().st_size > 2000
     assert "| sparsepose |" in report.split("## Timing", 1)[1]

@@ -18,21 +18,26 @@ figure                      what it shows                                       
 ``ablations``               RRA@15 against C of each ablation run found              ablations/
 ``lstm_steps``              accuracy against the LSTM steps at inference, 0..50      re-run (*)
 ``timing``                  seconds per C-view sequence, ratio to ``sparsepose``     metrics.csv
+``angles``                  RRA@15 of the pairs against their true angle             records (+)
 ==========================  ======================================================  ==========
 
-(*) ``evaluate`` does not store poses, so these two re-run methods on a few of the same
-sequences, with exactly the evaluation's inputs (views, order, crops, seeds); the data root is
-read from ``RESULTS/evaluate.json``. What they computed is cached in ``--out``
-(``poses.jsonl``, ``lstm_steps.csv``), so a second run (or a reader of committed results)
-needs neither the data nor the checkpoint. Without a checkpoint and without a cache, the
-``lstm_steps`` figure is skipped (the index says so) and ``camera_centers`` shows only the
-methods that need no checkpoint.
+(*) These two re-run methods on a few of the same sequences, with exactly the evaluation's
+inputs (views, order, crops, seeds), where ``records.jsonl`` holds no poses for them (it does
+for every method since poses were stored; ``lstm_steps`` always re-runs the checkpoint, with
+other step counts); the data root is read from ``RESULTS/evaluate.json``.
+(+) From the poses in ``records.jsonl`` and the ground truth in the test root's annotations
+(:mod:`~.angles`); methods whose records predate stored poses are listed as missing.
+What the re-runs (*) computed is cached in ``--out`` (``poses.jsonl``, ``lstm_steps.csv``),
+so a second run (or a reader of committed results) needs neither the data nor the checkpoint.
+Without a checkpoint and without a cache, the ``lstm_steps`` figure is skipped (the index says
+so) and ``camera_centers`` shows only the methods that need no checkpoint.
 
 The floors (``identity``, ``random``) are drawn as dashed lines in every accuracy figure.
 Accuracies are plotted in percent: the line data of a method at C is ``100 *`` the mean over
 categories of its ``metrics.csv`` rows (equal to ``summary.json``'s mean).
 
-The package: :mod:`~.curves` (accuracy against C, ablations, LSTM steps), :mod:`~.cameras`
+The package: :mod:`~.curves` (accuracy against C, ablations, LSTM steps), :mod:`~.angles`
+(accuracy against the pair's angle), :mod:`~.cameras`
 (camera-centre panels), :mod:`~.timing`, :mod:`~.poses` (re-running methods for the poses, and
 their caches), :mod:`~.files` (atomic writes, PNG + PDF, ``metrics.csv``), :mod:`~.make`
 (:func:`make_figures`, the index) and :mod:`~.cli` (``configure_parser``, ``main``).
@@ -43,6 +48,7 @@ their caches), :mod:`~.files` (atomic writes, PNG + PDF, ``metrics.csv``), :mod:
 {'identity': ([3], [37.5])}
 """
 
+from .angles import ANGLE_BINS, accuracy_by_angle, pair_errors_by_angle, plot_accuracy_by_angle
 from .cameras import aligned_centers, plot_camera_centers
 from .cli import configure_parser, main
 from .curves import (
@@ -73,6 +79,10 @@ from .poses import _read_csv as _read_csv
 from .timing import plot_timing, timing_markdown, timing_rows
 
 __all__ = [
+    "ANGLE_BINS",
+    "accuracy_by_angle",
+    "pair_errors_by_angle",
+    "plot_accuracy_by_angle",
     "ABLATIONS",
     "CACHE_KEYS",
     "CAPTIONS",

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .angles import accuracy_by_angle, latest_records, plot_accuracy_by_angle
 from .cameras import plot_camera_centers
 from .curves import (
     FLOORS,
@@ -32,7 +33,15 @@ from .poses import (
 from .timing import plot_timing, timing_markdown, timing_rows
 
 CACHE_KEYS = "cache_keys.json"  # the settings each cache in --out was computed with
-FIGURES = ("rot_trans", "rot_trans_10_30", "camera_centers", "ablations", "lstm_steps", "timing")
+FIGURES = (
+    "rot_trans",
+    "rot_trans_10_30",
+    "camera_centers",
+    "ablations",
+    "lstm_steps",
+    "timing",
+    "angles",
+)
 
 
 CAPTIONS = {
@@ -53,6 +62,9 @@ CAPTIONS = {
     "initial estimate, and 10 steps are about as good as 50.",
     "timing": "Seconds per sequence for each method in the same run on the same machine, and "
     "the ratio to sparsepose. Claim: the learned method is much faster than COLMAP.",
+    "angles": "RRA@15 of the camera pairs against the true angle between the two cameras "
+    "(all C pooled; an unregistered camera makes its pairs wrong), pair counts below. Claim: "
+    "learned poses hold at the wide baselines where feature matching fails.",
 }
 
 
@@ -249,6 +261,25 @@ def make_figures(
             written["lstm_steps"] = save_figure(
                 plot_lstm_steps(records, floor_rows, trained), out, "lstm_steps"
             )
+    if "angles" in only:
+        from ..evaluate import RECORDS
+
+        records = latest_records(results / RECORDS) if (results / RECORDS).is_file() else []
+        records = [r for r in records if r["method"] in evaluated]
+        posed = [m for m in evaluated if any(r["method"] == m and "R" in r for r in records)]
+        unposed = [m for m in evaluated if m not in posed]
+        if not posed:
+            skipped["angles"] = "no evaluate records with poses in the results folder"
+        else:
+            table = accuracy_by_angle(records, data_root())
+            _write_csv(out / "angles.csv", table)
+            fig = plot_accuracy_by_angle(table)
+            written["angles"] = [*save_figure(fig, out, "angles"), out / "angles.csv"]
+            if unposed:
+                skipped["angles (partial)"] = (
+                    f"no stored poses for {', '.join(unposed)} (records from before evaluate "
+                    "stored them; rerun evaluate for these methods)"
+                )
     write_index(out, written, skipped, results)
     return {"written": written, "skipped": skipped, "timing": timing_md}
 

@@ -1,0 +1,178 @@
+"""Accuracy against the baseline (``angles``): every pair's relative-rotation error, binned by
+the true angle between its two cameras, for each method whose ``evaluate`` records hold poses.
+
+RRA@15 is a mean over all pairs of cameras; split by the pair's true angle it says *which*
+baselines a method gets right (the paper's argument is that learned poses hold at the wide
+baselines where feature matching fails). The ground truth comes from the test root's
+annotations (no images are read): relative rotations do not depend on the world frame, so the
+annotation's cameras serve as they are.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .curves import _style
+from .files import DPI
+
+#: Bin edges of the true pair angle, degrees (the last bin includes 180).
+ANGLE_BINS = (0, 20, 40, 60, 90, 120, 150, 180)
+
+
+def angle_bin_labels(bins: Sequence[float] = ANGLE_BINS) -> list[str]:
+    """``["0-20", "20-40", ...]``.
+
+    >>> angle_bin_labels((0, 45, 180))
+    ['0-45', '45-180']
+    """
+    return [f"{lo:g}-{hi:g}" for lo, hi in zip(bins[:-1], bins[1:], strict=True)]
+
+
+def pair_errors_by_angle(R_pred, R_gt, registered=None) -> tuple[Any, Any]:
+    """True angle and relative-rotation error (degrees) of every pair ``i < j``.
+
+    Args:
+        R_pred: ``(C, 3, 3)`` predicted world-to-camera rotations; R_gt: ``(C, 3, 3)``;
+            registered: optional ``(C,)`` bool (a pair with an unregistered camera has error
+            ``inf``, so it counts as wrong, as in RRA).
+
+    Returns:
+        ``(true_deg, err_deg)``, each ``(C(C-1)/2,)``.
+
+    >>> import torch
+    >>> from sparsepose_lite.rotations import axis_angle_to_matrix
+    >>> R_gt = axis_angle_to_matrix(torch.tensor([[0.0, 0, 0], [0, 0, math.pi / 2]]))
+    >>> true, err = pair_errors_by_angle(torch.eye(3).expand(2, 3, 3), R_gt)
+    >>> [round(float(v), 3) for v in (true[0], err[0])]  # identity guess on a 90-degree pair
+    [90.0, 90.0]
+    """
+    import torch
+
+    from ..metrics import pairwise_rotation_errors
+    from ..rotations import geodesic_angle
+
+    err, pairs = pairwise_rotation_errors(R_pred, R_gt, registered)
+    R_gt = torch.as_tensor(R_gt, dtype=torch.float64)
+    true = torch.rad2deg(geodesic_angle(R_gt[pairs[:, 0]], R_gt[pairs[:, 1]]))
+    return true, err
+
+
+def accuracy_by_angle(
+    records: Iterable[dict[str, Any]],
+    root: str | os.PathLike,
+    threshold: float = 15.0,
+    bins: Sequence[float] = ANGLE_BINS,
+) -> list[dict[str, Any]]:
+    """Per method and angle bin: the pairs and the fraction within ``threshold`` degrees.
+
+    Args:
+        records: ``evaluate`` records (those without ``R`` are skipped).
+        root: the CO3D-format test root the records were evaluated on.
+        threshold: the RRA threshold, degrees.
+        bins: bin edges of the true pair angle, degrees.
+
+    Returns:
+        rows ``{"method", "angle", "lo", "hi", "pairs", "accuracy"}`` (``accuracy`` is NaN for
+        an empty bin), methods in order of appearance.
+    """
+    import torch
+
+    from ..data import co3d
+
+    sequences: dict[tuple[str, str], Any] = {}
+    true_by: dict[str, list] = {}
+    err_by: dict[str, list] = {}
+    for r in records:
+        if "R" not in r:
+            continue
+        key = (r["category"], r["sequence"])
+        if key not in sequences:
+            for s in co3d.load_category(root, r["category"], check_files=False):
+                sequences[s.category, s.sequence_name] = s
+        seq = sequences.get(key)
+        if seq is None:
+            raise ValueError(f"{root}: no sequence {key[1]!r} in category {key[0]!r}")
+        position = {f.frame_number: i for i, f in enumerate(seq.frames)}
+        R_gt = seq.R[[position[int(n)] for n in r["frame_numbers"]]]
+        registered = torch.tensor(r.get("cameras_registered", [True] * len(r["R"])))
+        true, err = pair_errors_by_angle(
+            torch.tensor(r["R"], dtype=torch.float64), R_gt, registered
+        )
+        true_by.setdefault(r["method"], []).append(true)
+        err_by.setdefault(r["method"], []).append(err)
+    edges = torch.tensor([float(b) for b in bins], dtype=torch.float64)
+    rows = []
+    for method in true_by:
+        true, err = torch.cat(true_by[method]), torch.cat(err_by[method])
+        index = torch.bucketize(true, edges[1:-1], right=True)  # bin b: edges[b] <= a < edges[b+1]
+        for b, label in enumerate(angle_bin_labels(bins)):
+            sel = index == b
+            n = int(sel.sum())
+            acc = float((err[sel] < threshold).double().mean()) if n else math.nan
+            rows.append(
+                {
+                    "method": method,
+                    "angle": label,
+                    "lo": float(bins[b]),
+                    "hi": float(bins[b + 1]),
+                    "pairs": n,
+                    "accuracy": acc,
+                }
+            )
+    return rows
+
+
+def plot_accuracy_by_angle(rows: Sequence[dict[str, Any]], threshold: float = 15.0):
+    """Accuracy (%) against the pair angle bin, one line per method; the pair counts below.
+
+    Returns:
+        the figure; each line's label is its method name.
+    """
+    import matplotlib.pyplot as plt
+
+    fig, (ax, axn) = plt.subplots(
+        2, 1, figsize=(5.6, 4.4), dpi=DPI, sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+    )
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    labels = list(dict.fromkeys(r["angle"] for r in rows))
+    x = list(range(len(labels)))
+    for i, m in enumerate(methods):
+        ys = [100 * r["accuracy"] for r in rows if r["method"] == m]
+        ax.plot(x, ys, label=m, **_style(m, i))
+    counts = [r["pairs"] for r in rows if r["method"] == methods[0]] if methods else []
+    axn.bar(x[: len(counts)], counts, color="0.6")
+    ax.set_ylabel(f"RRA@{threshold:g} of the pairs (%)")
+    ax.set_ylim(-2, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title("accuracy against the true angle of the pair", fontsize=10)
+    axn.set_ylabel("pairs", fontsize=8)
+    axn.set_xticks(x, labels, fontsize=8)
+    axn.set_xlabel("true angle between the two cameras (degrees)")
+    fig.tight_layout()
+    return fig
+
+
+def latest_records(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """The records ``metrics.csv`` was made from: the last one per (method, C, sequence), as
+    ``evaluate`` keeps them (a rerun with another checkpoint replaces the learned ones)."""
+    from ..evaluate import read_records
+
+    latest: dict[tuple, dict] = {}
+    for r in read_records(Path(path)):
+        latest[r["method"], int(r["views"]), r["category"], r["sequence"]] = r
+    return list(latest.values())
+
+
+__all__ = [
+    "ANGLE_BINS",
+    "accuracy_by_angle",
+    "angle_bin_labels",
+    "latest_records",
+    "pair_errors_by_angle",
+    "plot_accuracy_by_angle",
+]
