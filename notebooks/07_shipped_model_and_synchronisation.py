@@ -42,6 +42,7 @@ from sparsepose_lite import viz
 from sparsepose_lite.alignment import apply_similarity, umeyama
 from sparsepose_lite.cameras import camera_centers
 from sparsepose_lite.data.dataset import collate
+from sparsepose_lite.figures import pair_errors_by_angle
 from sparsepose_lite.metrics import camera_metrics
 from sparsepose_lite.model import load_model, predict_poses, shipped_checkpoint
 from sparsepose_lite.model.synchronise import (
@@ -235,6 +236,49 @@ for name, ms in scores.items():
         f"RRA@30 {100 * np.mean([x['rra@30'] for x in ms]):5.1f} %, "
         f"CC@0.2 {100 * np.mean([x['cc@0.2'] for x in ms]):5.1f} %"
     )
+
+# %% [markdown]
+# Where does the gain come from? Score each pair of cameras on its own, sorted by the true angle
+# between the two (`pair_errors_by_angle`; the `angles` figure of `sparsepose-lite figures` does
+# this for a whole evaluation):
+
+# %%
+edges = [0, 40, 90, 180.01]
+within = {name: [[] for _ in edges[:-1]] for name in scores}
+for b in range(16):
+    for name, key in (("one pass", "R_single"), ("synchronised", "R")):
+        true, err = pair_errors_by_angle(sync[key][b].double(), batch["R"][b].double())
+        for k, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+            within[name][k].append(err[(true >= lo) & (true < hi)] < 15)
+by_angle = {
+    name: [float(torch.cat(v).double().mean()) for v in bins_] for name, bins_ in within.items()
+}
+labels = ["0-40°", "40-90°", "90-180°"]
+n_pairs = [int(torch.cat(v).numel()) for v in within["one pass"]]
+for name, rates_ in by_angle.items():
+    cells = "  ".join(f"{lab} {100 * r:5.1f} %" for lab, r in zip(labels, rates_, strict=True))
+    print(f"{name:13s}: {cells}")
+print("pairs        :", dict(zip(labels, n_pairs, strict=True)))
+
+fig, ax = plt.subplots(figsize=(4.5, 2.8))
+x = np.arange(3)
+for k, (name, rates_) in enumerate(by_angle.items()):
+    ax.bar(x + 0.38 * (k - 0.5), [100 * r for r in rates_], width=0.38, label=name)
+ax.set_xticks(x, labels)
+ax.set_xlabel("true angle between the two cameras")
+ax.set_ylabel("pairs within 15° (%)")
+ax.legend(fontsize=8)
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# One pass is often wrong even about neighbouring cameras, under 40° apart. Each of them is
+# measured from view 0, usually far from both, so their relative rotation carries two
+# wide-baseline errors. Synchronisation also measures them from each other, and most of its
+# gain is on those close pairs. Past 90° it fixes little, because few passes get those right.
+
+# %%
+assert by_angle["synchronised"][0] > by_angle["one pass"][0] + 0.1
 
 # %% [markdown]
 # Camera centres seen from above for three of the sequences (the world frame, z up), the
