@@ -456,6 +456,10 @@ def test_accuracy_by_angle_oracle_identity_and_swapped_frames(tiny):
     ]
     rows = fg.accuracy_by_angle(swapped, root, bins=(0, 180))
     assert rows[0]["accuracy"] < 1.0
+    # records of another root: a clear error naming the sequence and the fix
+    other = [{**oracle[0], "frame_numbers": [10_000, *oracle[0]["frame_numbers"][1:]]}]
+    with pytest.raises(ValueError, match=r"no frames \[10000\].*--data"):
+        fg.accuracy_by_angle(other, root)
 
 
 def test_make_figures_angles_from_stored_poses(tiny, tmp_path):

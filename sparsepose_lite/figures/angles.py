@@ -97,6 +97,12 @@ def accuracy_by_angle(
         if seq is None:
             raise ValueError(f"{root}: no sequence {key[1]!r} in category {key[0]!r}")
         position = {f.frame_number: i for i, f in enumerate(seq.frames)}
+        unknown = [int(n) for n in r["frame_numbers"] if int(n) not in position]
+        if unknown:
+            raise ValueError(
+                f"{root}: {key[0]}/{key[1]} has no frames {unknown}; were the records made on "
+                "another test root? (figures --data ROOT picks the one they were made on)"
+            )
         R_gt = seq.R[[position[int(n)] for n in r["frame_numbers"]]]
         registered = torch.tensor(r.get("cameras_registered", [True] * len(r["R"])))
         true, err = pair_errors_by_angle(
