@@ -1,12 +1,15 @@
-"""Pairwise accuracy against the true relative angle (log section 14).
+"""Pairwise accuracy, and the angle the model predicts, against the true relative angle (log
+section 14a and 14c).
 
     python docs/experiments/accuracy_by_angle.py MODEL [C ...]
 
 Every pass of :func:`all_reference_poses` measures ``M[r, i] ~ R_i R_r^T`` for every ordered
 pair; this tallies, per bin of the *true* relative angle, the fraction of those measurements
-within 15 degrees (and the median error). Held-out categories, whole orbit, uniform protocol.
+within 15 degrees, their median error, and the median (quartiles) of the angle the model
+predicts. Held-out categories, whole orbit, uniform protocol.
 """
 
+import os
 import sys
 
 import numpy as np
@@ -15,22 +18,21 @@ import torch
 from sparsepose_lite.data.dataset import collate
 from sparsepose_lite.model.inference import load_model
 from sparsepose_lite.model.synchronise import all_reference_poses
-from sparsepose_lite.train import RunConfig, heldout_dataset
+from sparsepose_lite.rotations import geodesic_angle
+from sparsepose_lite.train import heldout_dataset
 from sparsepose_lite.train.monitor import to_model_batch
 
-torch.set_num_threads(int(__import__("os").environ.get("OMP_NUM_THREADS", "2")))
+torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "2")))
 model = load_model(sys.argv[1]).eval()
 views = [int(v) for v in sys.argv[2:]] or [3, 5, 9]
-cfg = RunConfig()
 edges = [0, 20, 40, 60, 90, 120, 150, 181]
 
 
-def angle_deg(Ra, Rb):
-    cos = ((Ra.transpose(-1, -2) @ Rb).diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2
-    return torch.rad2deg(torch.arccos(cos.clamp(-1, 1)))
+def deg(Ra, Rb):
+    return torch.rad2deg(geodesic_angle(Ra, Rb))
 
 
-true_all, err_all = [], []
+true, pred, err = [], [], []
 for C in views:
     ds = heldout_dataset(C, 8, model.cfg.image_size)
     for start in range(0, len(ds), 8):
@@ -41,17 +43,18 @@ for C in views:
         R = mb["R"].float()  # (B, C, 3, 3), w2c
         gt = R[:, None] @ R[:, :, None].transpose(-1, -2)  # gt[b, r, i] = R_i R_r^T
         off = ~torch.eye(C, dtype=torch.bool)
-        true = angle_deg(torch.eye(3).expand_as(gt), gt)[:, off]
-        err = angle_deg(M, gt)[:, off]
-        true_all.append(true.flatten())
-        err_all.append(err.flatten())
-true_all = torch.cat(true_all).numpy()
-err_all = torch.cat(err_all).numpy()
-print(f"{'true angle':>12} {'pairs':>6} {'<15 deg':>8} {'median err':>10}")
+        eye = torch.eye(3).expand_as(gt)
+        true.append(deg(gt, eye)[:, off].flatten())
+        pred.append(deg(M, eye)[:, off].flatten())
+        err.append(deg(M, gt)[:, off].flatten())
+true, pred, err = (torch.cat(x).numpy() for x in (true, pred, err))
+print(f"{'true angle':>12} {'pairs':>6} {'<15 deg':>8} {'median err':>10}  predicted (quartiles)")
 for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-    sel = (true_all >= lo) & (true_all < hi)
+    sel = (true >= lo) & (true < hi)
     if sel.any():
+        q = np.percentile(pred[sel], [25, 50, 75])
         print(
-            f"{lo:>5}-{hi:<6} {sel.sum():>6} {100 * (err_all[sel] < 15).mean():>7.1f}% "
-            f"{np.median(err_all[sel]):>9.1f}"
+            f"{lo:>5}-{hi:<6} {sel.sum():>6} {100 * (err[sel] < 15).mean():>7.1f}% "
+            f"{np.median(err[sel]):>9.1f}  {q[1]:6.1f} ({q[0]:5.1f}-{q[2]:5.1f})"
         )
+print("corr(true, predicted angle) =", round(float(np.corrcoef(true, pred)[0, 1]), 3))
