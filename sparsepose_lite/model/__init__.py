@@ -19,6 +19,8 @@ behaviour; see :mod:`sparsepose_lite.model.config`):
 * Sample points are drawn from detached poses; the projection is differentiable in R, t.
 * E_init is a small GroupNorm CNN on CPU (DINO ViT-B/8 via timm with a user's weights file).
 * ``loss_on_all_steps`` and ``detach_between_steps`` exist as aids, off by default.
+* ``yaw_bins`` (off by default): a classification head over the signed relative yaw whose angle
+  replaces the regressed one at inference (:mod:`sparsepose_lite.model.yaw_head`).
 """
 
 from .config import CHECKPOINT_VERSION, PRESETS, SparsePoseConfig, get_preset

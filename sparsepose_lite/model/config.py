@@ -110,6 +110,16 @@ class SparsePoseConfig:
     untrained model's poses aim at one point and the refiner's sample points are visible;
     ``"direct"`` is the paper's plain ``t = N_init(g)`` (at initialisation all cameras then
     sit near camera 0 and the sample ball lies mostly behind the cameras)."""
+    yaw_bins: int = 0
+    """Departure (0 = off, the paper): a classification head over the signed relative yaw, this
+    many bins over 360° (:mod:`sparsepose_lite.model.yaw_head`). It reads N_init's input tokens,
+    is trained with cross-entropy beside the regression, and at inference (``model.eval()``) its
+    angle replaces the regressed rotation's angle about the regressed axis. In training the
+    refiner starts from the regression, so a fresh head cannot disturb it."""
+    yaw_weight: float = 0.1
+    """Weight of the yaw head's cross-entropy in the loss (with ``yaw_bins > 0``)."""
+    yaw_label_sigma_deg: float = 7.5
+    """Width of the soft labels of the yaw head (a von Mises bump around the true angle)."""
 
     # --- refiner --------------------------------------------------------------------------------
     init_only: bool = False
@@ -230,6 +240,13 @@ class SparsePoseConfig:
             )
         if not 0.0 <= self.refine_gate_deg <= 180.0:
             raise ValueError(f"refine_gate_deg must be in [0, 180], got {self.refine_gate_deg}")
+        if self.yaw_bins != 0 and self.yaw_bins < 8:
+            raise ValueError(f"yaw_bins must be 0 (off) or >= 8, got {self.yaw_bins}")
+        if self.yaw_weight < 0 or self.yaw_label_sigma_deg <= 0:
+            raise ValueError(
+                "yaw_weight must be >= 0 and yaw_label_sigma_deg > 0, got "
+                f"{self.yaw_weight} and {self.yaw_label_sigma_deg}"
+            )
         lo, hi = self.robust_alpha_range
         if not 0.0 <= lo < hi <= 4.0:
             raise ValueError(f"robust_alpha_range must satisfy 0 <= lo < hi <= 4, got {(lo, hi)}")
@@ -321,6 +338,8 @@ TRAINING_FIELDS = (
     "freeze_encoder",
     "encoder_weights",
     "refine_encoder_weights",
+    "yaw_weight",
+    "yaw_label_sigma_deg",
 )
 
 

@@ -91,17 +91,21 @@ class PoseInitializer(nn.Module):
         global_feats: torch.Tensor,
         mask: torch.Tensor,
         feature_maps: torch.Tensor | None = None,
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        return_tokens: bool = False,
+    ) -> tuple[torch.Tensor, ...]:
         """Initial canonical-frame poses.
 
         Args:
             global_feats: ``(B, C, in_dim)`` one vector per image.
             mask: ``(B, C)`` bool, True for real views; view 0 must be real.
             feature_maps: ``(B, C, D, h, w)``, needed with patch tokens.
+            return_tokens: also return N_init's input tokens ``g (B, C, dim)`` (what the yaw
+                head reads).
 
         Returns:
             ``R (B, C, 3, 3)``, ``t (B, C, 3)`` (OpenCV world-to-camera, camera 0 = identity)
-            and the unit quaternions ``q (B, C, 4)`` (w, x, y, z) that gave ``R``.
+            and the unit quaternions ``q (B, C, 4)`` (w, x, y, z) that gave ``R``; then ``g``
+            with ``return_tokens``.
         """
         B, C = global_feats.shape[:2]
         if C > self.max_views:
@@ -133,4 +137,4 @@ class PoseInitializer(nn.Module):
             e_z = torch.tensor([0.0, 0.0, 1.0], dtype=t.dtype, device=t.device)
             t = t + e_z - R[..., :, 2]
         t = torch.where(free[..., None], t, torch.zeros_like(t))
-        return R, t, q
+        return (R, t, q, g) if return_tokens else (R, t, q)

@@ -37,10 +37,12 @@ import math
 from collections.abc import Mapping
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .config import SparsePoseConfig
 from .initializer import reference_and_padding
+from .yaw_head import signed_yaw, yaw_soft_labels
 
 
 def general_robust_loss(
@@ -249,7 +251,9 @@ class SparsePoseLoss(nn.Module):
 
     ``d`` is Barron's adaptive loss (one per residual kind) or, with ``robust_loss=False``
     (ablation 6), the identity. Averaged over real cameras i >= 1 (camera 0 is fixed to the
-    identity, padded cameras are masked out).
+    identity, padded cameras are masked out). With the yaw head (``cfg.yaw_bins``, a
+    departure), ``yaw_weight`` times its cross-entropy on soft labels is added, and the init
+    term is taken on the regression's own ``R_init_raw``.
 
     Call ``loss_fn(out, batch) -> (loss, logs)`` with the model output and the batch dict
     (``R (B, C, 3, 3)``, ``t (B, C, 3)``, ``mask (B, C)``); ``logs`` holds floats: the total,
@@ -293,12 +297,23 @@ class SparsePoseLoss(nn.Module):
         total = R_steps.new_zeros(())
         logs: dict[str, float] = {}
         for k in stages:
-            rot, trans = self.stage_terms(R_steps[k], t_steps[k], R_gt, t_gt, free)
+            # the init term trains the regression itself (the yaw head has its own term)
+            R_k = out["R_init_raw"] if k == 0 and "R_init_raw" in out else R_steps[k]
+            rot, trans = self.stage_terms(R_k, t_steps[k], R_gt, t_gt, free)
             total = total + cfg.rotation_weight * rot + cfg.translation_weight * trans
             if k in (0, n - 1):
                 name = "init" if k == 0 else "final"
                 logs[f"rot_{name}"] = float(rot.detach())
                 logs[f"trans_{name}"] = float(trans.detach())
+        if "yaw_logits" in out:  # the yaw head's cross-entropy on soft labels
+            logits = out["yaw_logits"]
+            target = yaw_soft_labels(
+                signed_yaw(R_gt.to(logits.dtype)), logits.shape[-1], cfg.yaw_label_sigma_deg
+            )
+            ce = -(target * F.log_softmax(logits, dim=-1)).sum(-1)
+            yaw_ce = masked_mean(ce, free)
+            total = total + cfg.yaw_weight * yaw_ce
+            logs["yaw_ce"] = float(yaw_ce.detach())
         with torch.no_grad():
             for k, name in ((0, "init"), (n - 1, "final")):
                 rel = R_steps[k] @ R_gt.transpose(-1, -2)

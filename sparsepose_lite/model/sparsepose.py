@@ -29,9 +29,10 @@ from torch import nn
 
 from .config import SparsePoseConfig
 from .encoders import build_encoder, build_refine_encoder
-from .initializer import PoseInitializer
+from .initializer import PoseInitializer, reference_and_padding
 from .losses import SparsePoseLoss
 from .refiner import PoseRefiner
+from .yaw_head import YawHead, apply_yaw, yaw_from_logits
 
 
 def check_inputs(images: torch.Tensor, K: torch.Tensor, mask: torch.Tensor) -> None:
@@ -77,6 +78,7 @@ class SparsePose(nn.Module):
             patch_dim=self.encoder.feature_dim if cfg.init_tokens == "patches" else 0,
             patch_grid=cfg.init_patch_grid,
         )
+        self.yaw_head = YawHead(cfg.init_dim, cfg.yaw_bins) if cfg.yaw_bins else None
         self.refine_encoder = build_refine_encoder(cfg, load_weights=load_encoder_weights)
         refine_dim = 3 if cfg.refine_features == "rgb" else self.encoder.feature_dim
         if self.refine_encoder is not None:
@@ -146,7 +148,9 @@ class SparsePose(nn.Module):
             dict with ``R_init (B, C, 3, 3)``, ``t_init (B, C, 3)``, ``q_init (B, C, 4)``, the
             stacked steps ``R_steps (T+1, B, C, 3, 3)``, ``t_steps (T+1, B, C, 3)`` (index 0 is
             the initial estimate) and the final ``R``, ``t``. OpenCV world-to-camera, camera 0 at
-            the identity.
+            the identity. With the yaw head (``cfg.yaw_bins``) also ``yaw_logits (B, C, bins)``
+            and the regression's own ``R_init_raw``; in eval mode ``R_init`` is then the
+            regression with the head's angle (:mod:`sparsepose_lite.model.yaw_head`).
         """
         if isinstance(images, Mapping):
             batch = images
@@ -160,7 +164,18 @@ class SparsePose(nn.Module):
         K = K.to(images.dtype)
         fmap, gvec = self.encode(images, mask)
         patches = fmap if self.cfg.init_tokens == "patches" else None
-        R0, t0, q0 = self.initializer(gvec, mask, patches)
+        extra: dict[str, torch.Tensor] = {}
+        if self.yaw_head is None:
+            R0, t0, q0 = self.initializer(gvec, mask, patches)
+        else:
+            R0, t0, q0, g = self.initializer(gvec, mask, patches, return_tokens=True)
+            extra = {"yaw_logits": self.yaw_head(g), "R_init_raw": R0}
+            if not self.training:  # the head's angle about the regressed axis
+                R_raw = R0
+                yaw = yaw_from_logits(extra["yaw_logits"])
+                R0 = apply_yaw(R_raw, yaw, reference_and_padding(mask))
+                if self.cfg.init_translation == "look_at":  # keep the offset from look-at
+                    t0 = t0 + R_raw[..., :, 2] - R0[..., :, 2]
         R_list, t_list = [R0], [t0]
         if self.refiner is not None:
             source = self.refine_source(images, mask, fmap)
@@ -176,4 +191,5 @@ class SparsePose(nn.Module):
             "t_steps": t_steps,
             "R": R_steps[-1],
             "t": t_steps[-1],
+            **extra,
         }
