@@ -25,7 +25,7 @@ from torch import nn
 from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
 from sparsepose_lite.metrics import pairwise_rotation_errors
 from sparsepose_lite.model.inference import load_model
-from sparsepose_lite.model.synchronise import synchronise_rotations
+from sparsepose_lite.model.synchronise import reference_gather, synchronise_rotations
 from sparsepose_lite.model.yaw_head import apply_yaw, signed_yaw, yaw_from_logits, yaw_soft_labels
 from sparsepose_lite.train import heldout_dataset
 from sparsepose_lite.train.monitor import to_model_batch
@@ -130,6 +130,7 @@ with torch.no_grad():
 # 3. the classifier's angle in every pass measurement, then synchronisation
 with torch.no_grad():
     for C in (3, 5, 9):
+        gen = torch.Generator().manual_seed(1234 + C)
         scores = {
             "one pass": [],
             "synchronised": [],
@@ -138,14 +139,13 @@ with torch.no_grad():
         }
         for mb in batches(heldout_dataset(C, 8, model.cfg.image_size)):
             B = mb["mask"].shape[0]
-            perms = []
-            for r in range(C):
-                p = list(range(C))
-                p[0], p[r] = p[r], p[0]
-                perms.append(p)
-            gather = torch.tensor(perms).repeat(B, 1)
-            bi = torch.arange(B).repeat_interleave(C)[:, None]
-            out = model(mb["images"][bi, gather], mb["K"][bi, gather], mb["mask"][bi, gather])
+            bi, gather = reference_gather(mb["mask"])
+            out = model(
+                mb["images"][bi, gather],
+                mb["K"][bi, gather],
+                mb["mask"][bi, gather],
+                generator=gen,  # the refiner's sample points, seeded
+            )
             rows = torch.arange(B * C)[:, None]
             M = out["R"][rows, gather].reshape(B, C, C, 3, 3)
             g = store["g"][rows, gather].reshape(B, C, C, -1)

@@ -128,6 +128,29 @@ def synchronise_rotations(
     return R
 
 
+def reference_gather(mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Indices that build the ``B * C`` reference passes of :func:`all_reference_poses`.
+
+    Pass ``b * C + r`` is sequence ``b`` with views 0 and ``r`` swapped (pass 0 where view ``r``
+    is padding): ``x[b_index, gather]`` turns a ``(B, C, ...)`` tensor into ``(B * C, C, ...)``,
+    and ``y[arange(B * C)[:, None], gather]`` puts an output back in the original view order
+    (a swap is its own inverse).
+
+    Returns:
+        ``b_index (B * C, 1)`` and ``gather (B * C, C)``.
+    """
+    B, C = mask.shape
+    perms = []
+    for r in range(C):
+        p = list(range(C))
+        p[0], p[r] = p[r], p[0]
+        perms.append(p)
+    perm = torch.tensor(perms, device=mask.device)  # (C, C)
+    idx = torch.where(mask[:, :, None], perm[None], perm[0][None, None])  # (B, C, C)
+    b_index = torch.arange(B, device=mask.device).repeat_interleave(C)[:, None]
+    return b_index, idx.reshape(B * C, C)
+
+
 def all_reference_poses(
     model, images: torch.Tensor, K: torch.Tensor, mask: torch.Tensor, generator=None
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -144,16 +167,7 @@ def all_reference_poses(
         order. A padded reference ``r`` repeats pass 0.
     """
     B, C = mask.shape
-    perms = []
-    for r in range(C):
-        p = list(range(C))
-        p[0], p[r] = p[r], p[0]  # a swap: its own inverse
-        perms.append(p)
-    perm = torch.tensor(perms, device=images.device)  # (C, C)
-    real_ref = mask  # (B, C): reference r is usable when view r is real
-    idx = torch.where(real_ref[:, :, None], perm[None], perm[0][None, None])  # (B, C, C)
-    gather = idx.reshape(B * C, C)
-    b_index = torch.arange(B, device=images.device).repeat_interleave(C)[:, None]
+    b_index, gather = reference_gather(mask)
     out = model(
         images[b_index, gather], K[b_index, gather], mask[b_index, gather], generator=generator
     )

@@ -3,10 +3,10 @@
 Why: the model's relative rotations are right in their *axis* and wrong in their *angle*
 (``docs/learnability.md``, section 16). On an orbit every camera turns about the world's up
 direction, so ``R_i R_0^T`` is, up to small elevation changes, a rotation about the up axis
-seen from camera 0; the shipped model finds that axis (within 20° for 82 % of the pairs
-60–90° apart, up to its sign) but its angle is spread over tens of degrees. RelPose scores
-rotations instead of regressing them for the same reason: a regression averages where a
-classifier picks.
+seen from camera 0; the shipped model finds that axis (within 20° for 99 % of the pairs
+40° or more apart, both pointed up) but its signed angle is spread over tens of degrees.
+RelPose scores rotations instead of regressing them for the same reason: a regression averages
+where a classifier picks.
 
 The head reads N_init's input tokens ``g_i`` and outputs ``yaw_bins`` logits over the *signed*
 angle in ``(-180°, 180°]``, the sign taken from the axis: positive for a turn about camera 0's

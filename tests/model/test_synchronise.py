@@ -166,3 +166,13 @@ def test_padded_views_in_a_batch_change_nothing_for_the_real_ones():
     torch.testing.assert_close(both["t"][1, :3], alone["t"][0], atol=1e-4, rtol=0)
     assert torch.equal(both["R"][1, 3], torch.eye(3))
     assert torch.equal(both["t"][1, 3], torch.zeros(3))
+
+
+def test_reference_gather_by_hand():
+    from sparsepose_lite.model.synchronise import reference_gather
+
+    mask = torch.tensor([[True, True, False]])
+    b_index, gather = reference_gather(mask)
+    assert b_index.flatten().tolist() == [0, 0, 0]
+    # pass 1 swaps views 0 and 1; a padded view 2 is never a reference (pass 0 again)
+    assert gather.tolist() == [[0, 1, 2], [1, 0, 2], [0, 1, 2]]
