@@ -28,6 +28,7 @@
 # 3. Why a relative rotation that the model predicts as *short* is more trustworthy.
 # 4. Rotation synchronisation, by hand for two views, then with robust weights.
 # 5. What synchronising C reference passes buys on the whole orbit, and where it stops.
+# 6. What exactly is wrong at wide baselines: the axis of the rotation, or its angle.
 #
 # Everything comes from the installed package; about a minute on a CPU.
 
@@ -50,6 +51,7 @@ from sparsepose_lite.model.synchronise import (
     synchronise_rotations,
     synchronised_poses,
 )
+from sparsepose_lite.model.yaw_head import rotation_axes, signed_yaw
 from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle
 from sparsepose_lite.train import RunConfig, evaluate_model, heldout_dataset
 from sparsepose_lite.train.monitor import to_model_batch
@@ -316,11 +318,71 @@ mean = {k: np.mean([x["rra@15"] for x in v]) for k, v in scores.items()}
 assert mean["synchronised"] > mean["one pass"]
 
 # %% [markdown]
+# ## 6. Wrong how: the axis or the angle?
+#
+# On an orbit every camera turns about the world's up direction, so a relative rotation is,
+# up to small elevation changes, a turn about the up axis seen from the reference camera. Any
+# rotation splits into an axis and an angle, so an estimate can be wrong in either. Point both
+# axes up (`rotation_axes`), so that the direction of the turn moves into the *sign* of the
+# angle (`signed_yaw`: positive for a turn about the camera's up direction, `-y` in OpenCV).
+# Then compare the two parts separately, for the 1152 pass estimates `M` of section 3, by the
+# true angle:
+
+# %%
+true_deg = torch.rad2deg(geodesic_angle(M_true, torch.eye(3)))[off]
+axis_err = torch.rad2deg(
+    torch.arccos((rotation_axes(M) * rotation_axes(M_true)).sum(-1).clamp(-1, 1))
+)[off]
+yaw_err = torch.rad2deg(signed_yaw(M) - signed_yaw(M_true))[off]
+yaw_err = (yaw_err + 180) % 360 - 180  # wrapped to (-180, 180]
+wrong_way = (torch.sign(signed_yaw(M)) != torch.sign(signed_yaw(M_true)))[off]
+parts = {}
+for lo, hi in ((0, 40), (40, 90), (90, 180.01)):
+    sel = (true_deg >= lo) & (true_deg < hi)
+    parts[lo] = (
+        float((axis_err[sel] < 20).float().mean()),
+        float((yaw_err[sel].abs() < 15).float().mean()),
+        float(wrong_way[sel].float().mean()),
+    )
+    print(
+        f"true {lo:3d}-{hi:3.0f} deg: axis within 20° {100 * parts[lo][0]:5.1f} %, "
+        f"signed angle within 15° {100 * parts[lo][1]:5.1f} %, turns the wrong way "
+        f"{100 * parts[lo][2]:5.1f} %"
+    )
+
+fig, axs = plt.subplots(1, 2, figsize=(8, 3), sharex=True, sharey=True)
+for ax, values, title in (
+    (axs[0], axis_err, "axis error (both pointed up)"),
+    (axs[1], yaw_err, "signed-angle error"),
+):
+    ax.scatter(true_deg, values, s=3, alpha=0.4)
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xlabel("true relative rotation (deg)")
+    ax.set_title(title)
+axs[0].set_ylabel("error (deg)")
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# Past 40° the model finds the axis almost every time. All of its error is in one number, the
+# signed angle about that axis: spread over tens of degrees, and often of the wrong sign (a turn
+# to the left read as one to the right). So the wide-baseline problem here is a 1-D one.
+# `docs/learnability.md` (section 16) tries a classification head over that angle (`yaw_bins`):
+# it reads medium angles better and far ones worse. The evidence for a precise far angle has to
+# come from the features.
+
+# %%
+assert parts[40][0] > 0.9 and parts[90][0] > 0.9  # the axis: right
+assert parts[90][1] < 0.5 * parts[90][0]  # the angle: mostly wrong past 90 deg
+
+# %% [markdown]
 # ## Summary
 #
 # * The shipped checkpoint predicts canonical poses for C images with known K
 #   (`predict_poses`). It is accurate on short arcs and far from the paper on the whole orbit.
 # * The model is more often right about relative rotations it predicts as short.
+# * Past 40° its relative rotations turn about the right axis, by the wrong amount and often
+#   the wrong way: the wide-baseline error is in one number.
 # * Running it once per reference view measures every relative rotation from both ends.
 #   Synchronising those measurements, with a short-edge prior and robust weights, gives one
 #   consistent set of rotations and more accuracy on wide baselines, with no training and at C
