@@ -19,7 +19,7 @@ Conventions, by hand: a turn by ``+theta`` about ``-y`` is
 
     [[cos, 0, -sin], [0, 1, 0], [sin, 0, cos]]
 
-so ``R[2, 0] - R[0, 2] = 2 sin(theta) > 0`` and :func:`signed_yaw` returns ``+theta``.
+whose axis-angle vector is ``theta * (0, -1, 0)``, so :func:`signed_yaw` returns ``+theta``.
 
 Example:
     >>> from sparsepose_lite.rotations import axis_angle_to_matrix
@@ -39,7 +39,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ..rotations import axis_angle_to_matrix, geodesic_angle
+from ..rotations import axis_angle_to_matrix, geodesic_angle, matrix_to_axis_angle
 from .layers import MLP
 
 #: Below this regressed angle (degrees) a rotation's own axis is too noisy to keep; the
@@ -47,22 +47,16 @@ from .layers import MLP
 AXIS_MIN_DEG = 10.0
 
 
-def _vee(R: torch.Tensor) -> torch.Tensor:
-    """``(..., 3)``: ``2 sin(theta) * axis`` of rotations ``(..., 3, 3)``."""
-    return torch.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1
-    )
-
-
 def signed_yaw(R: torch.Tensor) -> torch.Tensor:
     """Signed rotation angle in radians, ``(...)``, of rotations ``(..., 3, 3)``.
 
     The magnitude is the geodesic angle; the sign is that of the axis' ``-y`` component
-    (positive: a turn about the camera's up direction).
+    (positive: a turn about the camera's up direction). Through
+    :func:`~sparsepose_lite.rotations.matrix_to_axis_angle`, accurate near 0 and 180°.
     """
-    angle = geodesic_angle(R, torch.eye(3, dtype=R.dtype, device=R.device).expand_as(R))
-    up = R[..., 2, 0] - R[..., 0, 2]  # = -(axis_y) * 2 sin(theta)
-    return torch.where(up >= 0, angle, -angle)
+    aa = matrix_to_axis_angle(R)
+    angle = aa.norm(dim=-1)
+    return torch.where(aa[..., 1] <= 0, angle, -angle)
 
 
 def bin_centres(bins: int, device=None, dtype=torch.float32) -> torch.Tensor:
@@ -96,18 +90,10 @@ def yaw_from_logits(logits: torch.Tensor, width_deg: float = 10.0, iters: int = 
 def rotation_axes(R: torch.Tensor) -> torch.Tensor:
     """``(..., 3)`` unit axes of rotations ``(..., 3, 3)``, turned to point up (``y <= 0``).
 
-    From the skew part up to 90°, from the symmetric part ``(R + R^T) / 2 - cos(theta) I =
-    (1 - cos(theta)) u u^T`` beyond (the skew part vanishes at 180°). Undefined at 0°.
+    The direction of :func:`~sparsepose_lite.rotations.matrix_to_axis_angle` (through the
+    quaternion, accurate up to 180°). Undefined at 0°.
     """
-    eye = torch.eye(3, dtype=R.dtype, device=R.device)
-    cos = ((R.diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2).clamp(-1, 1)
-    u_skew = F.normalize(_vee(R), dim=-1, eps=1e-30)
-    S = (R + R.transpose(-1, -2)) / 2 - cos[..., None, None] * eye
-    col = S.diagonal(dim1=-2, dim2=-1).argmax(-1)  # the column with u_k^2 largest
-    u_sym = F.normalize(
-        S.gather(-1, col[..., None, None].expand(*S.shape[:-1], 1)).squeeze(-1), dim=-1, eps=1e-30
-    )
-    u = torch.where((cos < 0)[..., None], u_sym, u_skew)
+    u = F.normalize(matrix_to_axis_angle(R), dim=-1, eps=1e-30)
     return torch.where(u[..., 1:2] > 0, -u, u)
 
 
