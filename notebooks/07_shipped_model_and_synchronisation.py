@@ -51,7 +51,7 @@ from sparsepose_lite.model.synchronise import (
     synchronise_rotations,
     synchronised_poses,
 )
-from sparsepose_lite.model.yaw_head import rotation_axes, signed_yaw
+from sparsepose_lite.rotations import rotation_axes, signed_yaw
 from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle
 from sparsepose_lite.train import RunConfig, evaluate_model, heldout_dataset
 from sparsepose_lite.train.monitor import to_model_batch

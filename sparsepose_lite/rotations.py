@@ -226,3 +226,39 @@ def is_rotation_matrix(R: torch.Tensor, atol: float = 1e-5) -> torch.Tensor:
     eye = torch.eye(3, dtype=R.dtype, device=R.device)
     ortho = (R.transpose(-1, -2) @ R - eye).abs().amax(dim=(-1, -2)) <= atol
     return ortho & ((torch.linalg.det(R) - 1).abs() <= atol * 10)
+
+
+def signed_yaw(R: torch.Tensor) -> torch.Tensor:
+    """Signed rotation angle in radians, ``(...)``, of rotations ``(..., 3, 3)``.
+
+    The magnitude is the geodesic angle; the sign is that of the axis' ``-y`` component
+    (positive: a turn about the camera's up direction, ``-y`` in OpenCV, where ``y`` points
+    down). Through :func:`matrix_to_axis_angle`, accurate near 0 and 180°.
+
+    By hand: a turn by ``+theta`` about ``-y`` is ``[[cos, 0, -sin], [0, 1, 0], [sin, 0, cos]]``,
+    whose axis-angle vector is ``theta * (0, -1, 0)``, so its signed yaw is ``+theta``; its
+    transpose turns the other way.
+
+    >>> R = axis_angle_to_matrix(torch.tensor([0.0, -70.0, 0.0]).deg2rad())
+    >>> round(float(signed_yaw(R).rad2deg())), round(float(signed_yaw(R.T).rad2deg()))
+    (70, -70)
+    """
+    aa = matrix_to_axis_angle(R)
+    angle = aa.norm(dim=-1)
+    return torch.where(aa[..., 1] <= 0, angle, -angle)
+
+
+def rotation_axes(R: torch.Tensor) -> torch.Tensor:
+    """``(..., 3)`` unit axes of rotations ``(..., 3, 3)``, turned to point up (``y <= 0``).
+
+    The direction of :func:`matrix_to_axis_angle` (through the quaternion, accurate up to
+    180°). Undefined at 0°. With :func:`signed_yaw` it splits a rotation into an up-pointing
+    axis and a signed angle: ``axis_angle_to_matrix(rotation_axes(R) * signed_yaw(R)[..., None])``
+    is ``R`` again.
+
+    >>> R = axis_angle_to_matrix(0.5 * torch.tensor([0.48, 0.6, 0.64]))  # axis with y > 0
+    >>> [round(x, 4) for x in rotation_axes(R).tolist()], round(float(signed_yaw(R)), 4)
+    ([-0.48, -0.6, -0.64], -0.5)
+    """
+    u = torch.nn.functional.normalize(matrix_to_axis_angle(R), dim=-1, eps=1e-30)
+    return torch.where(u[..., 1:2] > 0, -u, u)

@@ -35,7 +35,7 @@ def _on(batch, device):
 @pytest.mark.parametrize("encoder_input", ["single", "paired"])
 def test_initial_poses_and_loss_match_cpu(encoder_input):
     torch.manual_seed(0)
-    cfg = tiny_model_config(encoder_input=encoder_input, yaw_bins=36, robust_loss=True)
+    cfg = tiny_model_config(encoder_input=encoder_input, robust_loss=True)
     model = SparsePose(cfg).eval()
     batch = make_batch(B=2, C=4, size=cfg.image_size)
     with torch.no_grad():
@@ -43,7 +43,7 @@ def test_initial_poses_and_loss_match_cpu(encoder_input):
         gpu = SparsePose(cfg).cuda().eval()
         gpu.load_state_dict(model.state_dict())
         out_gpu = gpu(_on(batch, "cuda"))
-    for key in ("R_init", "t_init", "R_init_raw", "yaw_logits"):
+    for key in ("R_init", "t_init"):
         assert torch.allclose(out_gpu[key].cpu(), out_cpu[key], atol=1e-4), key
     # the refiner's sample points come from each device's own random stream, so the refined
     # poses differ; with every step's points equal (no refiner) the losses agree

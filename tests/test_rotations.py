@@ -16,6 +16,8 @@ from sparsepose_lite.rotations import (
     quaternion_to_matrix,
     random_rotations,
     rotation_6d_to_matrix,
+    rotation_axes,
+    signed_yaw,
     standardize_quaternion,
 )
 
@@ -200,3 +202,50 @@ def test_non_finite_and_zero_quaternion_raise():
 def test_numpy_input_accepted(k):
     R = quaternion_to_matrix(np.eye(4)[k])
     assert isinstance(R, torch.Tensor) and bool(is_rotation_matrix(R))
+
+
+def turn_about_up(theta: float) -> torch.Tensor:
+    """By hand: a turn by theta about the camera's up direction -y (OpenCV, y down)."""
+    c, s = math.cos(theta), math.sin(theta)
+    return torch.tensor([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]], dtype=torch.float64)
+
+
+def test_signed_yaw_hand_worked():
+    R = turn_about_up(math.radians(70))
+    assert math.degrees(float(signed_yaw(R))) == pytest.approx(70.0)
+    assert math.degrees(float(signed_yaw(R.T))) == pytest.approx(-70.0)
+    assert abs(float(signed_yaw(torch.eye(3)))) < 1e-9
+    assert torch.allclose(rotation_axes(R), torch.tensor([0.0, -1.0, 0.0], dtype=torch.float64))
+    assert torch.allclose(rotation_axes(R.T), rotation_axes(R))  # the other way: same axis
+    # the same matrix through the package's axis-angle map
+    aa = torch.tensor([0.0, -1.0, 0.0], dtype=torch.float64) * math.radians(70)
+    assert torch.allclose(axis_angle_to_matrix(aa), R, atol=1e-12)
+
+
+@given(axis_angles())
+def test_up_axis_and_signed_yaw_round_trip(v):
+    """R -> (its up-pointing axis, signed angle) -> R, for any axis, near 0 and 180 deg too."""
+    R = axis_angle_to_matrix(v)
+    u, yaw = rotation_axes(R), signed_yaw(R)
+    assert float(u[1]) <= 0.0
+    assert abs(float(yaw)) == pytest.approx(float(v.norm()), abs=1e-6)
+    if float(v.norm()) > 1e-6:  # the axis is undefined at 0 deg
+        assert float(u.norm()) == pytest.approx(1.0, abs=1e-9)
+    back = axis_angle_to_matrix(u * yaw)
+    assert float(geodesic_angle(back, R)) < 1e-6
+
+
+# axes in the "up" half (y <= -0.2: orbit axes are within ~45 deg of the camera's -y)
+up_vectors = (
+    st.tuples(st.floats(-1, 1), st.floats(-1, -0.2), st.floats(-1, 1))
+    .map(torch.tensor)
+    .map(lambda v: v.double() / v.double().norm())
+)
+
+
+@given(up_vectors, st.floats(1e-3, math.pi - 1e-3), st.booleans())
+def test_signed_yaw_is_the_turns_own_sign_about_an_up_axis(u, theta, negative):
+    theta = -theta if negative else theta
+    R = axis_angle_to_matrix(u * theta)
+    assert float(signed_yaw(R)) == pytest.approx(theta, abs=1e-7)
+    assert torch.allclose(rotation_axes(R), u, atol=1e-6)

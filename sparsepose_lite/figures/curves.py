@@ -9,24 +9,12 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..model.config import ABLATIONS
 from .files import DPI, read_metrics_csv
 
 FLOORS = ("identity", "random")
 METRICS_MAIN = ("rra@15", "t@0.2", "cc@0.2")
 METRICS_OTHER = ("rra@10", "rra@30", "cc@0.1")
-
-
-#: The paper's ablations (Sec. 4) as run folders under the ablation directory, in the paper's
-#: order, with the model switches that make each one (see :mod:`sparsepose_lite.model.config`).
-ABLATIONS: dict[str, tuple[str, dict[str, Any]]] = {
-    "full": ("full model", {}),
-    "init_only": ("(1) only initial pose", {"init_only": True}),
-    "no_resampling": ("(2) no resampling", {"resample_points": False}),
-    "mlp": ("(3) MLP instead of LSTM", {"refine_recurrence": "mlp"}),
-    "no_posenc": ("(4) no positional encoding", {"refine_positional_encoding": "raw"}),
-    "rgb": ("(5) RGB instead of features", {"refine_features": "rgb"}),
-    "no_robust": ("(6) no robust kernel", {"robust_loss": False}),
-}
 
 
 def method_curves(

@@ -4,7 +4,9 @@
 >>> model = SparsePose(get_preset("cpu"))
 
 See :mod:`sparsepose_lite.model.sparsepose` for the batch format and
-:mod:`sparsepose_lite.model.inference` for loading a checkpoint and predicting poses.
+:mod:`sparsepose_lite.model.inference` for loading a checkpoint and predicting poses. Names are
+imported lazily, so that ``sparsepose_lite.model.config`` (the presets and
+:data:`~sparsepose_lite.model.config.ABLATIONS`) loads without torch and the CLI stays fast.
 
 Choices the paper leaves open, and departures from it (each a config switch where it changes
 behaviour; see :mod:`sparsepose_lite.model.config`):
@@ -13,39 +15,34 @@ behaviour; see :mod:`sparsepose_lite.model.config`):
 * ``init_translation="look_at"`` (default): N_init's translation is an offset from the pose
   that looks at the canonical centre (0, 0, 1), so an untrained model's sample ball is visible;
   ``"direct"`` is the paper's plain regression.
+* ``encoder_input="paired"``: each view stacked with the reference view as the CNN's input.
 * The refiner's flattened ``P * 32`` vector is projected to ``refine_dim`` before ``T_refine``
   (the paper's literal 32,000-wide attention would need ~4e9 weights).
 * Each sampled point carries a validity flag (in front of the camera and inside the image).
 * Sample points are drawn from detached poses; the projection is differentiable in R, t.
 * E_init is a small GroupNorm CNN on CPU (DINO ViT-B/8 via timm with a user's weights file).
-* ``loss_on_all_steps`` and ``detach_between_steps`` exist as aids, off by default.
-* ``yaw_bins`` (off by default): a classification head over the signed relative yaw whose angle
-  replaces the regressed one at inference (:mod:`sparsepose_lite.model.yaw_head`).
+* ``loss_on_all_steps`` (off by default) supervises every refinement step.
 """
 
-from .config import CHECKPOINT_VERSION, PRESETS, SparsePoseConfig, get_preset
-from .inference import (
-    load_model,
-    model_checkpoint,
-    predict_poses,
-    save_model,
-    shipped_checkpoint,
-)
-from .losses import AdaptiveRobustLoss, SparsePoseLoss, general_robust_loss
-from .sparsepose import SparsePose
+from __future__ import annotations
 
-__all__ = [
-    "CHECKPOINT_VERSION",
-    "PRESETS",
-    "SparsePoseConfig",
-    "get_preset",
-    "SparsePose",
-    "SparsePoseLoss",
-    "AdaptiveRobustLoss",
-    "general_robust_loss",
-    "load_model",
-    "save_model",
-    "model_checkpoint",
-    "predict_poses",
-    "shipped_checkpoint",
-]
+from .._lazy import lazy_exports
+
+_LAZY = {
+    "CHECKPOINT_VERSION": "config",
+    "PRESETS": "config",
+    "SparsePoseConfig": "config",
+    "get_preset": "config",
+    "SparsePose": "sparsepose",
+    "SparsePoseLoss": "losses",
+    "AdaptiveRobustLoss": "losses",
+    "general_robust_loss": "losses",
+    "load_model": "inference",
+    "save_model": "inference",
+    "model_checkpoint": "inference",
+    "predict_poses": "inference",
+    "shipped_checkpoint": "inference",
+}
+
+__all__ = list(_LAZY)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -5,18 +5,18 @@ ablation switch, so that a checkpoint can store it as a plain dict (``asdict``) 
 exact model. The optimisation schedule (the rest of the paper's hyperparameter table) is a run
 setting: :class:`sparsepose_lite.train.RunConfig` and its presets.
 
-The paper's six ablations (Sec. 4, "Ablation study") map to these switches:
+The paper's six ablations (Sec. 4, "Ablation study") and the switches that make each one are
+one table, :data:`ABLATIONS` (the figures, ``reproduce`` and the tests read it):
 
-==============================  ==============================================================
-ablation                        switch
-==============================  ==============================================================
-(1) only initial pose           ``init_only=True``
-(2) no resampling of points     ``resample_points=False``
-(3) MLP instead of the LSTM     ``refine_recurrence="mlp"``
-(4) no positional encoding      ``refine_positional_encoding="raw"`` (or ``"none"``)
-(5) RGB instead of features     ``refine_features="rgb"``
-(6) no robust kernel            ``robust_loss=False``
-==============================  ==============================================================
+>>> for name, (label, switches) in ABLATIONS.items():
+...     print(f"{name:14} {label:30} {switches}")
+full           full model                     {}
+init_only      (1) only initial pose          {'init_only': True}
+no_resampling  (2) no resampling              {'resample_points': False}
+mlp            (3) MLP instead of LSTM        {'refine_recurrence': 'mlp'}
+no_posenc      (4) no positional encoding     {'refine_positional_encoding': 'raw'}
+rgb            (5) RGB instead of features    {'refine_features': 'rgb'}
+no_robust      (6) no robust kernel           {'robust_loss': False}
 
 Example:
     >>> cfg = get_preset("cpu")
@@ -38,13 +38,11 @@ refuses a checkpoint with another version."""
 
 _CHOICES = {
     "encoder": ("cnn", "dino", "rgb"),
-    "refine_features": ("encoder", "rgb", "self", "pretrained"),
+    "refine_features": ("encoder", "rgb"),
     "refine_recurrence": ("lstm", "mlp"),
     "refine_positional_encoding": ("fourier", "raw", "none"),
     "rotation_update": ("6d", "axis_angle"),
-    "refine_gate_to": ("reference", "nearest"),
     "init_translation": ("look_at", "direct"),
-    "init_tokens": ("global", "patches"),
     "encoder_input": ("single", "paired"),
     "rotation_loss": ("frobenius", "quaternion"),
     "translation_residual": ("squared", "l2"),
@@ -95,14 +93,8 @@ class SparsePoseConfig:
     encoder_input: str = "single"
     """Departure (a switch, CNN only): ``"paired"`` stacks every view with the reference view 0
     as a 6-channel input (early fusion), so the CNN can compare the two images pixel by pixel;
-    the only variant of the prototypes that learned relative poses in CPU minutes
-    (``DESIGN.md``). ``"single"``: each image alone (the paper)."""
-    init_tokens: str = "global"
-    """Departure (a switch): ``"patches"`` gives ``T_init`` each image's global vector *and* its
-    feature map average-pooled to ``init_patch_grid`` x ``init_patch_grid`` patch tokens (with a
-    learnable patch-position embedding), so attention can compare local content across views;
-    the global token's output feeds N_init. ``"global"``: one token per image (the paper)."""
-    init_patch_grid: int = 4
+    the variant that learned relative poses in CPU minutes (``docs/learnability.md``,
+    sections 2-3). ``"single"``: each image alone (the paper)."""
     init_translation: str = "look_at"
     """Departure (a switch): ``"look_at"`` reads N_init's translation output as an offset from
     ``t = e_z - R e_z``, the camera with rotation R that looks at the canonical centre (0, 0, 1)
@@ -110,16 +102,6 @@ class SparsePoseConfig:
     untrained model's poses aim at one point and the refiner's sample points are visible;
     ``"direct"`` is the paper's plain ``t = N_init(g)`` (at initialisation all cameras then
     sit near camera 0 and the sample ball lies mostly behind the cameras)."""
-    yaw_bins: int = 0
-    """Departure (0 = off, the paper): a classification head over the signed relative yaw, this
-    many bins over 360° (:mod:`sparsepose_lite.model.yaw_head`). It reads N_init's input tokens,
-    is trained with cross-entropy beside the regression, and at inference (``model.eval()``) its
-    angle replaces the regressed rotation's angle about the regressed axis. In training the
-    refiner starts from the regression, so a fresh head cannot disturb it."""
-    yaw_weight: float = 0.1
-    """Weight of the yaw head's cross-entropy in the loss (with ``yaw_bins > 0``)."""
-    yaw_label_sigma_deg: float = 7.5
-    """Width of the soft labels of the yaw head (a von Mises bump around the true angle)."""
 
     # --- refiner --------------------------------------------------------------------------------
     init_only: bool = False
@@ -134,17 +116,11 @@ class SparsePoseConfig:
     """Ablation (2) when False: the points drawn at step 1 are reused at every step."""
     refine_features: str = "encoder"
     """What the refiner samples: ``"encoder"``, E_init's feature map (the paper); ``"rgb"``,
-    image colours (ablation 5). Departures: ``"self"``, with ``encoder_input="paired"``, E_init
-    run on each view stacked with *itself* (as view 0 always is), so that every view's features
-    are a function of that view alone and comparable across views; ``"pretrained"``, a second,
-    frozen CNN loaded from ``refine_encoder_weights`` (``pretrain-encoder --dense-weight 1``
-    trains one for cross-view matching)."""
-    refine_encoder_weights: str | None = None
-    """The ``CNNEncoder`` weights file for ``refine_features="pretrained"`` (a checkpoint stores
-    the weights themselves, so the file is read only when a model is first built)."""
+    image colours (ablation 5)."""
     refine_positional_encoding: str = "fourier"
     """Ablation (4): ``"raw"`` feeds point, rotation and translation without Fourier features
-    (NeRF's "no positional encoding"); ``"none"`` drops them from the per-point vector."""
+    (NeRF's "no positional encoding", the one :data:`ABLATIONS` runs); ``"none"`` drops them
+    from the per-point vector."""
     n_freqs_point: int = 6
     n_freqs_pose: int = 4
     refine_dim: int = 256
@@ -162,15 +138,6 @@ class SparsePoseConfig:
     """Parametrisation of the rotation update: ``"6d"`` (Zhou et al.) or ``"axis_angle"``."""
     update_init_scale: float = 1e-3
     """Scale of N_pose's last layer at initialisation: updates start near the identity."""
-    detach_between_steps: bool = False
-    """Departure (off by default): stop gradients between refinement steps, as RAFT does."""
-    refine_gate_deg: float = 0.0
-    """Departure (0 = off, the paper): refine only the cameras whose *initial* estimate lies
-    within this many degrees of another camera (``refine_gate_to``); the others keep their
-    initial pose. A refiner trained where views overlap cannot tell, from its sampled features,
-    when they do not (``docs/learnability.md``, section 9)."""
-    refine_gate_to: str = "reference"
-    """``"reference"``: the angle to camera 0; ``"nearest"``: to the nearest other camera."""
 
     # --- losses ---------------------------------------------------------------------------------
     robust_loss: bool = True
@@ -225,27 +192,6 @@ class SparsePoseConfig:
             raise ValueError(
                 f"robust_scale_init must be 'auto' or a number > robust_scale_min "
                 f"({self.robust_scale_min}), got {self.robust_scale_init!r}"
-            )
-        if self.refine_features == "self" and self.encoder_input != "paired":
-            raise ValueError(
-                "refine_features='self' needs encoder_input='paired' (with single-view input "
-                "the encoder's features are per-view already: use 'encoder')"
-            )
-        if self.refine_features == "pretrained" and (
-            self.refine_encoder_weights is None or self.encoder != "cnn"
-        ):
-            raise ValueError(
-                "refine_features='pretrained' needs encoder='cnn' and refine_encoder_weights, "
-                "the path of a CNN encoder file (sparsepose-lite pretrain-encoder)"
-            )
-        if not 0.0 <= self.refine_gate_deg <= 180.0:
-            raise ValueError(f"refine_gate_deg must be in [0, 180], got {self.refine_gate_deg}")
-        if self.yaw_bins != 0 and self.yaw_bins < 8:
-            raise ValueError(f"yaw_bins must be 0 (off) or >= 8, got {self.yaw_bins}")
-        if self.yaw_weight < 0 or self.yaw_label_sigma_deg <= 0:
-            raise ValueError(
-                "yaw_weight must be >= 0 and yaw_label_sigma_deg > 0, got "
-                f"{self.yaw_weight} and {self.yaw_label_sigma_deg}"
             )
         lo, hi = self.robust_alpha_range
         if not 0.0 <= lo < hi <= 4.0:
@@ -311,6 +257,21 @@ PRESETS: dict[str, SparsePoseConfig] = {
 }
 
 
+#: The paper's ablations (Sec. 4), in its order: ``{name: (label, config changes)}``. ``name``
+#: is the ablation's run folder (``reproduce``, ``figures``), ``label`` its name in figures and
+#: tables, and the changes, applied to a config with :meth:`SparsePoseConfig.replace`, make it.
+#: ``"full"`` is the unablated model the others are compared with.
+ABLATIONS: dict[str, tuple[str, dict[str, Any]]] = {
+    "full": ("full model", {}),
+    "init_only": ("(1) only initial pose", {"init_only": True}),
+    "no_resampling": ("(2) no resampling", {"resample_points": False}),
+    "mlp": ("(3) MLP instead of LSTM", {"refine_recurrence": "mlp"}),
+    "no_posenc": ("(4) no positional encoding", {"refine_positional_encoding": "raw"}),
+    "rgb": ("(5) RGB instead of features", {"refine_features": "rgb"}),
+    "no_robust": ("(6) no robust kernel", {"robust_loss": False}),
+}
+
+
 def get_preset(name: str) -> SparsePoseConfig:
     """The model config of preset ``name``.
 
@@ -322,9 +283,8 @@ def get_preset(name: str) -> SparsePoseConfig:
     return PRESETS[name]
 
 
-# Fields that change how a model is trained (or, for the refiner's gate, which cameras it
-# updates) but not its weights' layout: a run may start from (``init_from``) a checkpoint that
-# differs from it in these alone.
+# Fields that change how a model is trained but not its weights' layout: a run may start from
+# (``init_from``) a checkpoint that differs from it in these alone.
 TRAINING_FIELDS = (
     "loss_on_all_steps",
     "rotation_loss",
@@ -332,14 +292,8 @@ TRAINING_FIELDS = (
     "rotation_weight",
     "translation_weight",
     "robust_scale_init",
-    "detach_between_steps",
-    "refine_gate_deg",
-    "refine_gate_to",
     "freeze_encoder",
     "encoder_weights",
-    "refine_encoder_weights",
-    "yaw_weight",
-    "yaw_label_sigma_deg",
 )
 
 

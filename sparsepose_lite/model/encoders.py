@@ -235,9 +235,7 @@ def build_encoder(cfg: SparsePoseConfig, load_weights: bool = True) -> nn.Module
         FileNotFoundError: the weights file does not exist.
     """
     if cfg.encoder == "cnn":
-        needs_map = (
-            not cfg.init_only and cfg.refine_features in ("encoder", "self")
-        ) or cfg.init_tokens == "patches"
+        needs_map = not cfg.init_only and cfg.refine_features == "encoder"
         enc: nn.Module = CNNEncoder(
             cfg.cnn_channels,
             cfg.feature_dim if needs_map else 0,
@@ -260,17 +258,6 @@ def build_encoder(cfg: SparsePoseConfig, load_weights: bool = True) -> nn.Module
     if cfg.freeze_encoder:
         freeze(enc)
     return enc
-
-
-def build_refine_encoder(cfg: SparsePoseConfig, load_weights: bool = True) -> CNNEncoder | None:
-    """The frozen single-view CNN whose feature map the refiner samples when
-    ``cfg.refine_features == "pretrained"`` (else ``None``)."""
-    if cfg.init_only or cfg.refine_features != "pretrained":
-        return None
-    enc = CNNEncoder(cfg.cnn_channels, cfg.feature_dim, cfg.global_dim, in_channels=3)
-    if load_weights:
-        load_cnn_weights(enc, cfg.refine_encoder_weights)
-    return freeze(enc)
 
 
 def load_cnn_weights(enc: CNNEncoder, path: str | Path) -> None:

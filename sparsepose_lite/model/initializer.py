@@ -8,12 +8,6 @@ quaternion.
 translation output is an offset from ``e_z - R e_z``, the pose whose camera looks at the
 canonical centre (0, 0, 1) from distance 1; ``"direct"`` is the paper's plain regression.
 
-**Patch tokens** (``init_tokens="patches"``, a documented departure): besides the global
-vector, each image contributes ``g x g`` tokens of its pooled feature map, each with the view's
-index embedding plus a learnable patch-position embedding; ``N_init`` reads the outputs at the
-global tokens. One vector per image can only say what an image looks like, not where its
-content reappears in another view; patch tokens let the attention match content across views.
-
 **Camera 0 is fixed, not predicted.** In the canonical frame camera 0 is ``R = I, t = 0`` by
 definition, so a prediction for it could only be wrong; its token still takes part in the
 attention (index embedding 0 marks it as the reference) but its output is replaced by the
@@ -38,8 +32,15 @@ from ..rotations import quaternion_to_matrix
 from .layers import MLP, ViewTransformer
 
 
-def reference_and_padding(mask: torch.Tensor) -> torch.Tensor:
-    """``(B, C)`` bool: True where a camera's pose is free (real and not camera 0)."""
+def free_cameras(mask: torch.Tensor) -> torch.Tensor:
+    """``(B, C)`` bool: True where a camera's pose is free (real and not camera 0).
+
+    Camera 0 is fixed by the canonical frame and padded cameras (``mask`` False) are absent,
+    so neither is predicted, updated nor scored.
+
+    >>> free_cameras(torch.tensor([[True, True, True, False]])).tolist()
+    [[False, True, True, False]]
+    """
     free = mask.clone()
     free[:, 0] = False
     return free
@@ -54,6 +55,7 @@ class PoseInitializer(nn.Module):
         layers, heads, ff_dim: ``T_init`` (the paper: 8 heads, hidden 2048).
         mlp_hidden, mlp_layers: ``N_init`` (the paper: 3 hidden layers of 512, GELU).
         max_views: size of the index embedding (the largest C).
+        translation: ``"look_at"`` (an offset from the look-at pose) or ``"direct"``.
     """
 
     def __init__(
@@ -67,8 +69,6 @@ class PoseInitializer(nn.Module):
         mlp_layers: int,
         max_views: int,
         translation: str = "look_at",
-        patch_dim: int = 0,
-        patch_grid: int = 4,
     ) -> None:
         super().__init__()
         if translation not in ("look_at", "direct"):
@@ -79,56 +79,30 @@ class PoseInitializer(nn.Module):
         self.transformer = ViewTransformer(dim, layers, heads, ff_dim)
         self.head = MLP(dim, mlp_hidden, mlp_layers, 7)  # quaternion (4) + translation (3)
         self.max_views = max_views
-        self.patch_grid = patch_grid
-        if patch_dim > 0:  # patch tokens (init_tokens="patches")
-            self.patch_proj = nn.Linear(patch_dim, dim)
-            self.patch_embedding = nn.Parameter(torch.randn(patch_grid * patch_grid, dim) * 0.02)
-        else:
-            self.patch_proj = None
 
     def forward(
-        self,
-        global_feats: torch.Tensor,
-        mask: torch.Tensor,
-        feature_maps: torch.Tensor | None = None,
-        return_tokens: bool = False,
-    ) -> tuple[torch.Tensor, ...]:
+        self, global_feats: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Initial canonical-frame poses.
 
         Args:
             global_feats: ``(B, C, in_dim)`` one vector per image.
             mask: ``(B, C)`` bool, True for real views; view 0 must be real.
-            feature_maps: ``(B, C, D, h, w)``, needed with patch tokens.
-            return_tokens: also return N_init's input tokens ``g (B, C, dim)`` (what the yaw
-                head reads).
 
         Returns:
             ``R (B, C, 3, 3)``, ``t (B, C, 3)`` (OpenCV world-to-camera, camera 0 = identity)
-            and the unit quaternions ``q (B, C, 4)`` (w, x, y, z) that gave ``R``; then ``g``
-            with ``return_tokens``.
+            and the unit quaternions ``q (B, C, 4)`` (w, x, y, z) that gave ``R``.
         """
-        B, C = global_feats.shape[:2]
+        C = global_feats.shape[1]
         if C > self.max_views:
             raise ValueError(f"got C={C} views; this model takes at most {self.max_views}")
         f = self.proj(global_feats) + self.index_embedding[:C]
-        if self.patch_proj is None:
-            g = self.transformer(f, mask)
-        else:
-            if feature_maps is None:
-                raise ValueError("patch tokens need the encoder's feature maps (B, C, D, h, w)")
-            G = self.patch_grid
-            pooled = F.adaptive_avg_pool2d(feature_maps.flatten(0, 1), G)  # (B*C, D, G, G)
-            patches = self.patch_proj(pooled.flatten(2).transpose(1, 2)).unflatten(0, (B, C))
-            patches = patches + self.patch_embedding + self.index_embedding[:C, None]
-            tokens = torch.cat([f[:, :, None], patches], dim=2)  # (B, C, 1 + G*G, dim)
-            token_mask = mask[:, :, None].expand(B, C, 1 + G * G)
-            out_tokens = self.transformer(tokens.flatten(1, 2), token_mask.flatten(1, 2))
-            g = out_tokens.unflatten(1, (C, 1 + G * G))[:, :, 0]
+        g = self.transformer(f, mask)
         out = self.head(g)
         # offset by the identity quaternion: an untrained N_init starts near R = I (a small
         # departure that only changes the starting point of training)
         q = F.normalize(out[..., :4] + out.new_tensor([1.0, 0.0, 0.0, 0.0]), dim=-1, eps=1e-6)
-        free = reference_and_padding(mask)
+        free = free_cameras(mask)
         identity_q = torch.tensor([1.0, 0.0, 0.0, 0.0], dtype=q.dtype, device=q.device)
         q = torch.where(free[..., None], q, identity_q)
         R = quaternion_to_matrix(q)
@@ -137,4 +111,4 @@ class PoseInitializer(nn.Module):
             e_z = torch.tensor([0.0, 0.0, 1.0], dtype=t.dtype, device=t.device)
             t = t + e_z - R[..., :, 2]
         t = torch.where(free[..., None], t, torch.zeros_like(t))
-        return (R, t, q, g) if return_tokens else (R, t, q)
+        return R, t, q

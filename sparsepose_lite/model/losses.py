@@ -37,12 +37,10 @@ import math
 from collections.abc import Mapping
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from .config import SparsePoseConfig
-from .initializer import reference_and_padding
-from .yaw_head import signed_yaw, yaw_soft_labels
+from .initializer import free_cameras
 
 
 def general_robust_loss(
@@ -251,9 +249,8 @@ class SparsePoseLoss(nn.Module):
 
     ``d`` is Barron's adaptive loss (one per residual kind) or, with ``robust_loss=False``
     (ablation 6), the identity. Averaged over real cameras i >= 1 (camera 0 is fixed to the
-    identity, padded cameras are masked out). With the yaw head (``cfg.yaw_bins``, a
-    departure), ``yaw_weight`` times its cross-entropy on soft labels is added, and the init
-    term is taken on the regression's own ``R_init_raw``.
+    identity, padded cameras are masked out). With ``loss_on_all_steps`` (a departure) every
+    refinement step is a term, not only the last one.
 
     Call ``loss_fn(out, batch) -> (loss, logs)`` with the model output and the batch dict
     (``R (B, C, 3, 3)``, ``t (B, C, 3)``, ``mask (B, C)``); ``logs`` holds floats: the total,
@@ -287,7 +284,7 @@ class SparsePoseLoss(nn.Module):
     ) -> tuple[torch.Tensor, dict[str, float]]:
         cfg = self.cfg
         R_gt, t_gt, mask = batch["R"], batch["t"], batch["mask"]
-        free = reference_and_padding(mask)
+        free = free_cameras(mask)
         R_steps, t_steps = out["R_steps"], out["t_steps"]  # (T+1, B, C, ...)
         n = R_steps.shape[0]
         if cfg.loss_on_all_steps:
@@ -297,23 +294,12 @@ class SparsePoseLoss(nn.Module):
         total = R_steps.new_zeros(())
         logs: dict[str, float] = {}
         for k in stages:
-            # the init term trains the regression itself (the yaw head has its own term)
-            R_k = out["R_init_raw"] if k == 0 and "R_init_raw" in out else R_steps[k]
-            rot, trans = self.stage_terms(R_k, t_steps[k], R_gt, t_gt, free)
+            rot, trans = self.stage_terms(R_steps[k], t_steps[k], R_gt, t_gt, free)
             total = total + cfg.rotation_weight * rot + cfg.translation_weight * trans
             if k in (0, n - 1):
                 name = "init" if k == 0 else "final"
                 logs[f"rot_{name}"] = float(rot.detach())
                 logs[f"trans_{name}"] = float(trans.detach())
-        if "yaw_logits" in out:  # the yaw head's cross-entropy on soft labels
-            logits = out["yaw_logits"]
-            target = yaw_soft_labels(
-                signed_yaw(R_gt.to(logits.dtype)), logits.shape[-1], cfg.yaw_label_sigma_deg
-            )
-            ce = -(target * F.log_softmax(logits, dim=-1)).sum(-1)
-            yaw_ce = masked_mean(ce, free)
-            total = total + cfg.yaw_weight * yaw_ce
-            logs["yaw_ce"] = float(yaw_ce.detach())
         with torch.no_grad():
             for k, name in ((0, "init"), (n - 1, "final")):
                 rel = R_steps[k] @ R_gt.transpose(-1, -2)

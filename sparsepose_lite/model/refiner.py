@@ -40,14 +40,9 @@ from torch import nn
 
 from ..cameras import camera_centers, principal_ray_intersection
 from ..encoding import fourier_encode, fourier_encoding_dim
-from ..rotations import (
-    axis_angle_to_matrix,
-    geodesic_angle,
-    matrix_to_rotation_6d,
-    rotation_6d_to_matrix,
-)
+from ..rotations import axis_angle_to_matrix, matrix_to_rotation_6d, rotation_6d_to_matrix
 from .config import SparsePoseConfig
-from .initializer import reference_and_padding
+from .initializer import free_cameras
 from .layers import MLP, ViewTransformer
 
 
@@ -146,43 +141,6 @@ def sample_features(
     return sampled * valid[..., None].to(sampled.dtype), valid
 
 
-def overlap_gate(R: torch.Tensor, mask: torch.Tensor, max_deg: float, to: str) -> torch.Tensor:
-    """Cameras whose estimated rotation is within ``max_deg`` of another camera's.
-
-    A departure from the paper (``refine_gate_deg``): the refiner compares features of views
-    that see the same points, so it is only asked to move cameras that, by the current estimate,
-    look at the object from nearly the same side as another camera.
-
-    Args:
-        R: ``(B, C, 3, 3)`` canonical rotations (camera 0 at the identity).
-        mask: ``(B, C)`` bool, True for real views.
-        max_deg: the largest angle that counts as overlapping.
-        to: ``"reference"`` (angle to camera 0) or ``"nearest"`` (to the nearest other real
-            camera, camera 0 included).
-
-    Returns:
-        ``(B, C)`` bool, False at camera 0 and padded views.
-
-    >>> Rz = lambda deg: axis_angle_to_matrix(torch.tensor([0.0, 0.0, deg * torch.pi / 180]))
-    >>> R = torch.stack([torch.eye(3), Rz(20.0), Rz(100.0), Rz(110.0)])[None]
-    >>> mask = torch.ones(1, 4, dtype=torch.bool)
-    >>> overlap_gate(R, mask, 30.0, "reference").tolist()
-    [[False, True, False, False]]
-    >>> overlap_gate(R, mask, 30.0, "nearest").tolist()
-    [[False, True, True, True]]
-    """
-    free = reference_and_padding(mask)
-    if to == "reference":
-        angle = geodesic_angle(R, torch.eye(3, dtype=R.dtype, device=R.device))
-    elif to == "nearest":
-        pair = geodesic_angle(R[:, :, None], R[:, None, :])  # (B, C, C)
-        other = mask[:, None, :] & ~torch.eye(mask.shape[1], dtype=torch.bool, device=R.device)
-        angle = pair.masked_fill(~other, float("inf")).amin(-1)
-    else:
-        raise ValueError(f"to must be 'reference' or 'nearest', got {to!r}")
-    return free & (angle <= max_deg * torch.pi / 180.0)
-
-
 class PoseRefiner(nn.Module):
     """T steps of sample - project - featurise - attend - LSTM - update.
 
@@ -269,10 +227,7 @@ class PoseRefiner(nn.Module):
         """
         cfg = self.cfg
         B, C = mask.shape
-        free = reference_and_padding(mask)
-        if cfg.refine_gate_deg > 0:  # departure: leave cameras that overlap no other alone
-            free = free & overlap_gate(R.detach(), mask, cfg.refine_gate_deg, cfg.refine_gate_to)
-        free = free[..., None]  # (B, C, 1)
+        free = free_cameras(mask)[..., None]  # (B, C, 1)
         state = None
         points = None
         steps = []
@@ -294,6 +249,4 @@ class PoseRefiner(nn.Module):
             R = R @ dR
             t = t + dt * free.to(dt.dtype)
             steps.append((R, t))
-            if cfg.detach_between_steps:
-                R, t = R.detach(), t.detach()
         return steps

@@ -28,11 +28,10 @@ import torch
 from torch import nn
 
 from .config import SparsePoseConfig
-from .encoders import build_encoder, build_refine_encoder
-from .initializer import PoseInitializer, reference_and_padding
+from .encoders import build_encoder
+from .initializer import PoseInitializer
 from .losses import SparsePoseLoss
 from .refiner import PoseRefiner
-from .yaw_head import YawHead, apply_yaw, yaw_from_logits
 
 
 def check_inputs(images: torch.Tensor, K: torch.Tensor, mask: torch.Tensor) -> None:
@@ -75,14 +74,8 @@ class SparsePose(nn.Module):
             cfg.init_mlp_layers,
             cfg.max_views,
             cfg.init_translation,
-            patch_dim=self.encoder.feature_dim if cfg.init_tokens == "patches" else 0,
-            patch_grid=cfg.init_patch_grid,
         )
-        self.yaw_head = YawHead(cfg.init_dim, cfg.yaw_bins) if cfg.yaw_bins else None
-        self.refine_encoder = build_refine_encoder(cfg, load_weights=load_encoder_weights)
         refine_dim = 3 if cfg.refine_features == "rgb" else self.encoder.feature_dim
-        if self.refine_encoder is not None:
-            refine_dim = self.refine_encoder.feature_dim
         self.refiner = None if cfg.init_only else PoseRefiner(cfg, refine_dim)
         self.loss_fn = SparsePoseLoss(cfg)
 
@@ -90,26 +83,12 @@ class SparsePose(nn.Module):
         super().train(mode)
         if getattr(self.encoder, "_frozen", False):
             self.encoder.eval()  # a frozen encoder stays in eval mode
-        if self.refine_encoder is not None:
-            self.refine_encoder.eval()
         return self
 
-    def refine_source(
-        self, images: torch.Tensor, mask: torch.Tensor, fmap: torch.Tensor | None
-    ) -> torch.Tensor:
-        """What the refiner samples, ``(B, C, D, h, w)`` (``cfg.refine_features``)."""
-        kind = self.cfg.refine_features
-        if kind == "encoder":
-            return fmap
-        if kind == "rgb":
-            return images
-        if kind == "self":  # each view stacked with itself, as view 0 is
-            feats, _ = self.encoder(torch.cat([images, images], dim=2)[mask])
-        else:
-            feats, _ = self.refine_encoder(images[mask])
-        out = feats.new_zeros(*mask.shape, *feats.shape[1:])
-        out[mask] = feats
-        return out
+    def refine_source(self, images: torch.Tensor, fmap: torch.Tensor | None) -> torch.Tensor:
+        """What the refiner samples (``cfg.refine_features``): E_init's feature maps ``fmap
+        (B, C, D, h, w)``, or the ``images (B, C, 3, H, W)`` themselves (ablation 5)."""
+        return images if self.cfg.refine_features == "rgb" else fmap
 
     def encode(
         self, images: torch.Tensor, mask: torch.Tensor
@@ -148,9 +127,7 @@ class SparsePose(nn.Module):
             dict with ``R_init (B, C, 3, 3)``, ``t_init (B, C, 3)``, ``q_init (B, C, 4)``, the
             stacked steps ``R_steps (T+1, B, C, 3, 3)``, ``t_steps (T+1, B, C, 3)`` (index 0 is
             the initial estimate) and the final ``R``, ``t``. OpenCV world-to-camera, camera 0 at
-            the identity. With the yaw head (``cfg.yaw_bins``) also ``yaw_logits (B, C, bins)``
-            and the regression's own ``R_init_raw``; in eval mode ``R_init`` is then the
-            regression with the head's angle (:mod:`sparsepose_lite.model.yaw_head`).
+            the identity.
         """
         if isinstance(images, Mapping):
             batch = images
@@ -163,22 +140,10 @@ class SparsePose(nn.Module):
         check_inputs(images, K, mask)
         K = K.to(images.dtype)
         fmap, gvec = self.encode(images, mask)
-        patches = fmap if self.cfg.init_tokens == "patches" else None
-        extra: dict[str, torch.Tensor] = {}
-        if self.yaw_head is None:
-            R0, t0, q0 = self.initializer(gvec, mask, patches)
-        else:
-            R0, t0, q0, g = self.initializer(gvec, mask, patches, return_tokens=True)
-            extra = {"yaw_logits": self.yaw_head(g), "R_init_raw": R0}
-            if not self.training:  # the head's angle about the regressed axis
-                R_raw = R0
-                yaw = yaw_from_logits(extra["yaw_logits"])
-                R0 = apply_yaw(R_raw, yaw, reference_and_padding(mask))
-                if self.cfg.init_translation == "look_at":  # keep the offset from look-at
-                    t0 = t0 + R_raw[..., :, 2] - R0[..., :, 2]
+        R0, t0, q0 = self.initializer(gvec, mask)
         R_list, t_list = [R0], [t0]
         if self.refiner is not None:
-            source = self.refine_source(images, mask, fmap)
+            source = self.refine_source(images, fmap)
             for R, t in self.refiner(source, K, tuple(images.shape[-2:]), mask, R0, t0, generator):
                 R_list.append(R)
                 t_list.append(t)
@@ -191,5 +156,4 @@ class SparsePose(nn.Module):
             "t_steps": t_steps,
             "R": R_steps[-1],
             "t": t_steps[-1],
-            **extra,
         }

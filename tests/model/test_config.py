@@ -1,6 +1,7 @@
 import pytest
 
 from sparsepose_lite.model.config import (
+    ABLATIONS,
     PRESETS,
     SparsePoseConfig,
     config_differences,
@@ -47,3 +48,24 @@ def test_presets_valid_and_unknown_names():
         SparsePoseConfig.from_dict({"n_points": 3, "bogus": 1})
     with pytest.raises(ValueError, match="divisible"):
         SparsePoseConfig(init_dim=30, init_heads=8)
+
+
+def test_ablations_are_the_papers_six_in_order_each_a_real_change():
+    assert list(ABLATIONS)[0] == "full" and ABLATIONS["full"][1] == {}
+    labels = [label for label, _ in list(ABLATIONS.values())[1:]]
+    assert [label[:3] for label in labels] == [f"({i})" for i in range(1, 7)]
+    base = get_preset("cpu")
+    for name, (_, changes) in ABLATIONS.items():
+        # every switch is a field, set away from the full model's value
+        expected = {k: (getattr(base, k), v) for k, v in changes.items()}
+        assert config_differences(base, base.replace(**changes)) == expected, name
+
+
+@pytest.mark.parametrize(
+    "retired", ["yaw_bins", "refine_gate_deg", "init_tokens", "detach_between_steps"]
+)
+def test_retired_switches_are_unknown_fields(retired):
+    d = get_preset("cpu").to_dict()
+    assert retired not in d
+    with pytest.raises(ValueError, match=retired):
+        SparsePoseConfig.from_dict({**d, retired: 0})

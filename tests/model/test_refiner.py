@@ -7,7 +7,6 @@ from sparsepose_lite.cameras import intrinsics_matrix, look_at, project
 from sparsepose_lite.model.refiner import (
     PoseRefiner,
     ball_center_and_radius,
-    overlap_gate,
     sample_ball,
     sample_features,
 )
@@ -175,48 +174,3 @@ def test_no_resampling_reuses_the_points(monkeypatch):
     calls.clear()
     PoseRefiner(tiny_config(refine_steps=4, resample_points=False), 16)(*args)
     assert len(calls) == 1
-
-
-def _rz(deg: float) -> torch.Tensor:
-    return axis_angle_to_matrix(torch.tensor([0.0, 0.0, math.radians(deg)]))
-
-
-def test_overlap_gate_by_hand():
-    # cameras at 0, 20, 100, 110 and 200 (= 160 the other way) degrees about z; the last padded
-    R = torch.stack([torch.eye(3), _rz(20), _rz(100), _rz(110), _rz(200)])[None]
-    mask = torch.tensor([[True, True, True, True, False]])
-    assert overlap_gate(R, mask, 30.0, "reference").tolist() == [[False, True, False, False, False]]
-    # 100 and 110 are 10 degrees apart; the padded camera is never a neighbour nor gated in
-    assert overlap_gate(R, mask, 30.0, "nearest").tolist() == [[False, True, True, True, False]]
-    assert overlap_gate(R, mask, 5.0, "nearest").tolist() == [[False] * 5]
-    # near 180 degrees: 200 and 20 are exactly 180 apart, 200 and 0 are 160 apart
-    mask = torch.ones(1, 5, dtype=torch.bool)
-    assert (
-        overlap_gate(R, mask, 160.5, "reference")[0, 4]
-        and not overlap_gate(R, mask, 159.5, "reference")[0, 4]
-    )
-    with pytest.raises(ValueError, match="to must be"):
-        overlap_gate(R, mask, 30.0, "closest")
-
-
-def test_gated_refiner_leaves_far_cameras_at_their_initial_pose():
-    B, C = 1, 4
-    R = torch.stack([torch.eye(3), _rz(10), _rz(90), _rz(150)])[None]
-    t = torch.tensor([[[0.0, 0.0, 3.0]] * C])
-    K = intrinsics_matrix(40.0, 40.0, 15.5, 15.5).expand(B, C, 3, 3)
-    args = (torch.randn(B, C, 16, 8, 8), K, (32, 32), torch.ones(B, C, dtype=torch.bool), R, t)
-    torch.manual_seed(0)
-    ref = PoseRefiner(tiny_config(refine_gate_deg=30.0), feature_dim=16)
-    with torch.no_grad():
-        ref.n_pose.last.bias.fill_(0.05)  # every ungated camera moves
-        R_T, t_T = ref(*args)[-1]
-    assert torch.equal(R_T[0, 2:], R[0, 2:]) and torch.equal(t_T[0, 2:], t[0, 2:])
-    assert float(geodesic_angle(R_T[0, 1], R[0, 1])) > 1e-3
-    assert float((t_T[0, 1] - t[0, 1]).abs().max()) > 1e-3
-
-
-def test_gate_config_is_validated():
-    with pytest.raises(ValueError, match="refine_gate_deg"):
-        tiny_config(refine_gate_deg=-1.0)
-    with pytest.raises(ValueError, match="refine_gate_to"):
-        tiny_config(refine_gate_to="closest")

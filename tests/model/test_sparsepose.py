@@ -2,23 +2,21 @@ import pytest
 import torch
 
 from sparsepose_lite.model import SparsePose
+from sparsepose_lite.model.config import ABLATIONS
 from sparsepose_lite.rotations import is_rotation_matrix
 
 from .conftest import make_batch, tiny_config
 
-ABLATIONS = {
-    "init_only": dict(init_only=True),
-    "no_resampling": dict(resample_points=False),
-    "mlp_not_lstm": dict(refine_recurrence="mlp"),
-    "no_positional_encoding": dict(refine_positional_encoding="raw"),
+# the paper's ablations (one table, in the config module) and the other switches
+SWITCHES = {
+    **{name: changes for name, (_, changes) in ABLATIONS.items()},
     "no_pose_inputs": dict(refine_positional_encoding="none"),
-    "rgb_features": dict(refine_features="rgb"),
-    "self_paired_features": dict(encoder_input="paired", refine_features="self"),
-    "gated_refiner": dict(refine_gate_deg=30.0, refine_gate_to="nearest"),
-    "no_robust_kernel": dict(robust_loss=False),
+    "paired_input": dict(encoder_input="paired"),
     "rgb_encoder": dict(encoder="rgb"),
+    "direct_translation": dict(init_translation="direct"),
     "axis_angle": dict(rotation_update="axis_angle"),
     "frobenius": dict(rotation_loss="frobenius", translation_residual="l2"),
+    "loss_on_all_steps": dict(loss_on_all_steps=True),
 }
 
 
@@ -103,10 +101,10 @@ def test_frozen_encoder_gets_no_gradient_and_stays_in_eval(batch):
     assert model.initializer.index_embedding.grad is not None
 
 
-@pytest.mark.parametrize("name", sorted(ABLATIONS))
+@pytest.mark.parametrize("name", sorted(SWITCHES))
 def test_every_ablation_switch_runs_and_trains(name, batch):
     torch.manual_seed(0)
-    model = SparsePose(tiny_config(**ABLATIONS[name]))
+    model = SparsePose(tiny_config(**SWITCHES[name]))
     out = model(batch, generator=_gen())
     n_steps = 1 if name == "init_only" else model.cfg.refine_steps + 1
     assert out["R_steps"].shape[0] == n_steps
@@ -156,26 +154,18 @@ def test_overfits_one_batch():
     assert logs["rot_deg_final"] < 10.0, logs
 
 
-def test_patch_tokens_initializer_runs_masks_and_trains():
-    from sparsepose_lite.model import SparsePose
-
-    from .conftest import tiny_config
-
-    torch.manual_seed(0)
-    model = SparsePose(tiny_config(init_tokens="patches", init_patch_grid=2, refine_steps=1))
-    B, C = 2, 4
-    images = torch.rand(B, C, 3, 32, 32)
-    K = torch.tensor([[30.0, 0, 15.5], [0, 30.0, 15.5], [0, 0, 1]]).expand(B, C, 3, 3)
-    mask = torch.tensor([[True] * 4, [True, True, True, False]])
-    out = model(images, K, mask, generator=torch.Generator().manual_seed(0))
-    # the padded view changes nothing for the real ones of sequence 1
-    gen = torch.Generator().manual_seed(0)
-    out3 = model(images[1:, :3], K[1:, :3], mask[1:, :3], generator=gen)
-    assert torch.allclose(out["R_init"][1, :3], out3["R_init"][0], atol=1e-5)
-    # patch embedding and projection get gradients
-    out["R_init"].sum().backward()
-    assert model.initializer.patch_proj.weight.grad.abs().sum() > 0
-    assert model.initializer.patch_embedding.grad.abs().sum() > 0
+@pytest.mark.parametrize(
+    ("changes", "parts"),
+    [
+        ({}, ["encoder", "initializer", "refiner", "loss_fn"]),
+        ({"init_only": True}, ["encoder", "initializer", "loss_fn"]),
+    ],
+)
+def test_the_model_is_made_of_the_parts_train_only_names(changes, parts):
+    """``train --train-only`` chooses among ``named_children()``: nothing else is there."""
+    model = SparsePose(tiny_config(**changes))
+    assert [name for name, _ in model.named_children()] == parts
+    assert {key.split(".")[0] for key in model.state_dict()} == set(parts)
 
 
 def test_paired_input_sees_the_reference_view():
@@ -200,49 +190,14 @@ def test_paired_input_sees_the_reference_view():
         tiny_config(encoder_input="paired", encoder="rgb")
 
 
-def test_self_features_are_each_view_stacked_with_itself(batch):
+def test_rgb_refinement_samples_the_images_and_builds_no_feature_head(batch):
     torch.manual_seed(0)
-    model = SparsePose(tiny_config(encoder_input="paired", refine_features="self")).eval()
-    images, mask = batch["images"], batch["mask"]
-    fmap, _ = model.encode(images, mask)
-    own = model.refine_source(images, mask, fmap)
-    for b, c in [(0, 0), (0, 2), (1, 1)]:
-        alone, _ = model.encoder(torch.cat([images[b, c], images[b, c]])[None])
-        torch.testing.assert_close(own[b, c], alone[0], atol=1e-5, rtol=0)
-    # view 0 is stacked with itself either way; the other views differ from the paired map
-    torch.testing.assert_close(own[:, 0], fmap[:, 0], atol=1e-5, rtol=0)
-    assert not torch.allclose(own[:, 1], fmap[:, 1])
-
-
-def test_pretrained_refiner_features_come_from_the_file_and_stay_frozen(batch, tmp_path):
-    from sparsepose_lite.model.encoders import CNNEncoder
-    from sparsepose_lite.model.inference import load_model, save_model
-
-    cfg0 = tiny_config()
-    torch.manual_seed(1)
-    donor = CNNEncoder(cfg0.cnn_channels, cfg0.feature_dim, cfg0.global_dim)
-    path = tmp_path / "enc.pt"
-    torch.save({"encoder": donor.state_dict()}, path)
-    cfg = tiny_config(refine_features="pretrained", refine_encoder_weights=str(path))
-    model = SparsePose(cfg).train()
-    assert not model.refine_encoder.training
-    torch.testing.assert_close(
-        model.refine_encoder.state_dict()["to_features.weight"],
-        donor.state_dict()["to_features.weight"],
-    )
-    assert model.encoder.to_features is None  # nothing samples E_init's map
-    loss, _ = model.loss_fn(model(batch, generator=_gen()), batch)
-    loss.backward()
-    assert all(p.grad is None for p in model.refine_encoder.parameters())
-    assert model.refiner.e_refine.weight.grad is not None
-    # the checkpoint carries the weights: it loads after the file is gone
-    save_model(model, tmp_path / "model.pt")
-    path.unlink()
-    loaded = load_model(tmp_path / "model.pt")
-    torch.testing.assert_close(
-        loaded(batch, generator=_gen())["R"], model.eval()(batch, generator=_gen())["R"]
-    )
-    with pytest.raises(ValueError, match="refine_encoder_weights"):
-        tiny_config(refine_features="pretrained")
-    with pytest.raises(ValueError, match="encoder_input='paired'"):
+    model = SparsePose(tiny_config(refine_features="rgb")).eval()
+    fmap, _ = model.encode(batch["images"], batch["mask"])
+    assert fmap is None and model.encoder.to_features is None
+    assert model.refine_source(batch["images"], fmap) is batch["images"]
+    # the refiner reads 3 colour channels where it would read D feature channels
+    from_features = SparsePose(tiny_config()).refiner.e_refine.in_features
+    assert from_features - model.refiner.e_refine.in_features == model.cfg.feature_dim - 3
+    with pytest.raises(ValueError, match="refine_features"):
         tiny_config(refine_features="self")
