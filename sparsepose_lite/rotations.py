@@ -1,9 +1,10 @@
 """Rotations: quaternions, axis-angle, the 6D form, geodesic distance, random rotations.
 
-Conventions (``../DESIGN.md``): rotations are ``(..., 3, 3)`` matrices acting on column vectors;
-quaternions are ``(w, x, y, z)``, unit norm, and sign-canonical (``w >= 0``) wherever a unique
-one is returned. Conversions wrap kornia's (which already use ``(w, x, y, z)``) and fix what our
-convention needs on top: normalization, the sign of the returned quaternion, input checks.
+Conventions (``docs/conventions.md``, "Cameras"): rotations are ``(..., 3, 3)`` matrices acting
+on column vectors; quaternions are ``(w, x, y, z)``, unit norm, and sign-canonical (``w >= 0``)
+wherever a unique one is returned. Conversions wrap kornia's (which already use
+``(w, x, y, z)``) and fix what our convention needs on top: normalization, the sign of the
+returned quaternion, input checks.
 
 Every function is batched over leading dimensions and differentiable unless stated otherwise.
 

@@ -2,9 +2,9 @@
 
 matplotlib only, used by the notebooks and the ``figures`` command. Every function takes torch
 tensors or numpy arrays and draws OpenCV world-to-camera poses (``x_cam = R @ x_world + t``,
-camera +x right, +y down, +z forward; ``../DESIGN.md``). The geometry is computed by small pure
-functions (:func:`camera_axes_world`, :func:`frustum_points`) that the plotting functions call,
-so what is drawn can be tested without looking at a picture.
+camera +x right, +y down, +z forward; ``docs/conventions.md``, "Cameras"). The geometry is
+computed by small pure functions (:func:`camera_axes_world`, :func:`frustum_points`) that the
+plotting functions call, so what is drawn can be tested without looking at a picture.
 
 Figures default to ``dpi=80`` so that notebooks with committed outputs stay small.
 

@@ -1,4 +1,5 @@
-"""Metrics against an independent numpy implementation of DESIGN.md, and hand-worked values."""
+"""Metrics against an independent numpy implementation of their definitions
+(``docs/conventions.md``, "Metrics"), and hand-worked values."""
 
 import math
 
@@ -23,7 +24,7 @@ from .geometry_strategies import axis_angles
 f64 = torch.float64
 
 
-# ---------------------------------- independent reference (numpy only, written from DESIGN.md)
+# ------------------- independent reference (numpy only, from docs/conventions.md, "Metrics")
 
 
 def ref_angle(Ra, Rb):
@@ -168,13 +169,38 @@ def test_unregistered_cameras_count_as_wrong():
     assert m2["cc@0.2"] == 0.0 and m2["t@0.2"] == 0.0 and m2["rra@15"] == pytest.approx(1 / 6)
 
 
+def _constant_prediction(C):
+    """Every camera at R = I, t = (0, 0, 2.5): the identity floor."""
+    t = torch.tensor([0.0, 0.0, 2.5], dtype=f64)
+    return torch.eye(3, dtype=f64).expand(C, 3, 3), t.expand(C, 3)
+
+
+def _horizontal_ring(azimuths, radius=3.0):
+    az = torch.tensor(azimuths, dtype=f64)
+    eyes = radius * torch.stack([torch.cos(az), torch.sin(az), torch.zeros_like(az)], -1)
+    return look_at(eyes, torch.zeros_like(eyes))
+
+
 def test_constant_prediction_floor_is_lenient_at_small_c():
-    # DESIGN.md: a constant prediction scores CC@0.2 well above 0 at small C; check it is below 1
-    Rg, tg = orbit(3, 2)
-    m = camera_metrics(
-        torch.eye(3, dtype=f64).expand(3, 3, 3), torch.zeros(3, 3, dtype=f64), Rg, tg
-    )
-    assert 0.0 <= m["cc@0.2"] < 1.0 and m["t@0.2"] < 1.0
+    """A constant prediction aligns to the ground-truth centroid (the similarity of one point),
+    so camera i's CC error is its distance to the centroid over the largest such distance.
+    Three cameras on a 40-degree arc put the middle one near the centroid: CC@0.2 = 1/3 for a
+    prediction that says nothing. Nine around a full circle are all at distance 1: CC = 0."""
+    a = math.radians(20.0)
+    Rg, tg = _horizontal_ring([-a, 0.0, a])
+    Rp, tp = _constant_prediction(3)
+    # by hand: centroid at (1 + 2 cos a) / 3 of the radius along the middle camera's direction
+    middle = 2 * (1 - math.cos(a)) / 3
+    end = math.hypot((1 - math.cos(a)) / 3, math.sin(a))
+    err = camera_center_errors(Rp, tp, Rg, tg)
+    assert err.tolist() == pytest.approx([1.0, middle / end, 1.0])  # middle / end = 0.117
+    m = camera_metrics(Rp, tp, Rg, tg)
+    assert m["cc@0.2"] == pytest.approx(1 / 3) and m["cc@0.1"] == 0.0
+    # canonical frame: the others are 1.01 and 2.00 scene scales from camera 0, the prediction 0
+    assert m["t@0.2"] == 0.0
+    R9, t9 = _horizontal_ring([2 * math.pi * k / 9 for k in range(9)])
+    m9 = camera_metrics(*_constant_prediction(9), R9, t9)
+    assert m9["cc@0.2"] == 0.0 and m9["cc@0.1"] == 0.0
 
 
 def test_aggregation_per_category_then_over_categories():

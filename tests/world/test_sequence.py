@@ -61,7 +61,8 @@ def test_frame_index_checks():
 
 
 def test_views_have_features_for_sift():
-    """Textures rich enough for SIFT: the classical baseline needs them (DESIGN.md)."""
+    """Textures rich enough for SIFT: on flat textures (about 50 features per 256² image) COLMAP
+    registers almost nothing, so the classical baseline is a fair one only on rich textures."""
     cv2 = pytest.importorskip("cv2")
     counts = []
     for i, cat in enumerate(("chair", "car", "couch", "mug")):
