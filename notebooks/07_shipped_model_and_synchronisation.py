@@ -42,7 +42,9 @@ import torch
 from sparsepose_lite import viz
 from sparsepose_lite.alignment import apply_similarity, umeyama
 from sparsepose_lite.cameras import camera_centers
-from sparsepose_lite.data.dataset import collate
+from sparsepose_lite.data.dataset import collate, to_model_batch
+from sparsepose_lite.data.heldout import heldout_dataset
+from sparsepose_lite.evaluation import heldout_metrics
 from sparsepose_lite.figures import pair_errors_by_angle
 from sparsepose_lite.metrics import camera_metrics
 from sparsepose_lite.model import load_model, predict_poses, shipped_checkpoint
@@ -53,8 +55,6 @@ from sparsepose_lite.model.synchronise import (
 )
 from sparsepose_lite.model.yaw_head import rotation_axes, signed_yaw
 from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle
-from sparsepose_lite.train import RunConfig, evaluate_model, heldout_dataset
-from sparsepose_lite.train.monitor import to_model_batch
 
 torch.set_num_threads(2)
 torch.manual_seed(0)
@@ -107,14 +107,14 @@ assert torch.equal(out["R"][0], torch.eye(3)) and torch.equal(out["t"][0], torch
 #
 # The same model scored on views drawn from windows of consecutive orbit frames (6 frames are
 # about 11–22° of orbit, 40 frames 72–144°) and from the whole orbit (8 test categories, 2
-# sequences each, C = 5):
+# sequences each, C = 5). `heldout_metrics` is the package's score on these fixed held-out
+# sequences, the one training reports: each sequence scored by `camera_metrics`, averaged per
+# category, then over categories.
 
 # %%
 acc = {}
 for window in (6, 15, 40, None):
-    r = evaluate_model(
-        model, RunConfig(eval_sequences=2, eval_views=(5,)), "cpu", frame_window=window
-    )
+    r = heldout_metrics(model, views=(5,), sequences=2, frame_window=window)
     acc[window or "whole"] = r["rra@15"]
     print(f"views from {str(window or 'the whole orbit'):>15s}: RRA@15 {100 * r['rra@15']:5.1f} %")
 
@@ -220,24 +220,33 @@ assert (
 #
 # The same 16 whole-orbit sequences, one pass (view 0 as the reference, what the model
 # returns) against the nine passes synchronised (`synchronised_poses`; also
-# `predict_poses(..., synchronise=True)` and the evaluation method `sparsepose-sync`):
+# `predict_poses(..., synchronise=True)` and the evaluation method `sparsepose-sync`).
+# `heldout_metrics` scores any function that maps a batch to named pose sets:
+
+
+# %%
+def one_pass_and_synchronised(batch, generator):
+    """The model's one pass and its C passes synchronised, for every sequence of the batch."""
+    s = synchronised_poses(model, batch["images"], batch["K"], batch["mask"], generator)
+    return {"one": (s["R_single"], s["t_single"]), "sync": (s["R"], s["t"])}
+
+
+res = heldout_metrics(
+    one_pass_and_synchronised, views=(9,), sequences=2, image_size=cfg.image_size, seed=7
+)
+for name, label in (("one", "one pass"), ("sync", "synchronised")):
+    print(
+        f"{label:13s}: RRA@15 {100 * res[f'{name}_rra@15']:5.1f} %, "
+        f"RRA@30 {100 * res[f'{name}_rra@30']:5.1f} %, "
+        f"CC@0.2 {100 * res[f'{name}_cc@0.2']:5.1f} %"
+    )
+
+# %% [markdown]
+# The analyses below look inside these passes, on the batch of section 1:
 
 # %%
 with torch.no_grad():
     sync = synchronised_poses(model, batch["images"], batch["K"], batch["mask"])
-scores = {"one pass": [], "synchronised": []}
-for b in range(16):
-    for name, (R, t) in (
-        ("one pass", (sync["R_single"][b], sync["t_single"][b])),
-        ("synchronised", (sync["R"][b], sync["t"][b])),
-    ):
-        scores[name].append(camera_metrics(R, t, batch["R"][b], batch["t"][b]))
-for name, ms in scores.items():
-    print(
-        f"{name:13s}: RRA@15 {100 * np.mean([x['rra@15'] for x in ms]):5.1f} %, "
-        f"RRA@30 {100 * np.mean([x['rra@30'] for x in ms]):5.1f} %, "
-        f"CC@0.2 {100 * np.mean([x['cc@0.2'] for x in ms]):5.1f} %"
-    )
 
 # %% [markdown]
 # Where does the gain come from? Score each pair of cameras on its own, sorted by the true angle
@@ -246,7 +255,7 @@ for name, ms in scores.items():
 
 # %%
 edges = [0, 40, 90, 180.01]
-within = {name: [[] for _ in edges[:-1]] for name in scores}
+within = {name: [[] for _ in edges[:-1]] for name in ("one pass", "synchronised")}
 for b in range(16):
     for name, key in (("one pass", "R_single"), ("synchronised", "R")):
         true, err = pair_errors_by_angle(sync[key][b].double(), batch["R"][b].double())
@@ -294,12 +303,12 @@ for col, b in enumerate((0, 1, 2)):
     for row, (name, key) in enumerate((("one pass", "_single"), ("synchronised", ""))):
         c_est = camera_centers(sync["R" + key][b].double(), sync["t" + key][b].double())
         s_, A_, b_ = umeyama(c_est, c_gt)
-        rra = scores[name][b]["rra@15"]
+        m = camera_metrics(sync["R" + key][b], sync["t" + key][b], batch["R"][b], batch["t"][b])
         viz.plot_center_errors_xy(
             axs[row, col],
             apply_similarity(s_, A_, b_, c_est),
             c_gt,
-            title=f"{cats[b]}, {name}: {rra:.2f}",
+            title=f"{cats[b]}, {name}: {m['rra@15']:.2f}",
         )
 fig.tight_layout()
 plt.show()
@@ -314,8 +323,7 @@ plt.show()
 # too; at C = 3 there are few paths, and the gain is small.
 
 # %%
-mean = {k: np.mean([x["rra@15"] for x in v]) for k, v in scores.items()}
-assert mean["synchronised"] > mean["one pass"]
+assert res["sync_rra@15"] > res["one_rra@15"]
 
 # %% [markdown]
 # ## 6. Wrong how: the axis or the angle?
@@ -422,28 +430,21 @@ else:
     check_exercise_1(ablation)
 
 # %% [markdown]
-# **2.** The gain should grow with the number of views. For C = 3 and C = 9, build 16 new
-# whole-orbit sequences each (`test_batch(C, 2, seed=11)[0]`, 2 per category) and store in
-# `gain_by_C` the mean RRA@15 of `synchronised_poses` minus that of one pass, `{3: ..., 9: ...}`.
+# **2.** The gain should grow with the number of views. Score `one_pass_and_synchronised` at
+# C = 3 and C = 9 on 16 new whole-orbit sequences each (`heldout_metrics` with `sequences=2`,
+# `seed=11`; its keys `"sync_rra@15/C=3"`, ...) and store in `gain_by_C` the synchronised RRA@15
+# minus the one-pass RRA@15, `{3: ..., 9: ...}`.
 
 # %%
 gain_by_C = None  # your result here
 
 
 def check_exercise_2(values):
+    r = heldout_metrics(
+        one_pass_and_synchronised, views=(3, 9), sequences=2, image_size=cfg.image_size, seed=11
+    )
     for C in (3, 9):
-        bt, _, _ = test_batch(C, 2, seed=11)
-        with torch.no_grad():
-            o = synchronised_poses(model, bt["images"], bt["K"], bt["mask"])
-        g = np.mean(
-            [
-                camera_metrics(o["R"][b], o["t"][b], bt["R"][b], bt["t"][b])["rra@15"]
-                - camera_metrics(o["R_single"][b], o["t_single"][b], bt["R"][b], bt["t"][b])[
-                    "rra@15"
-                ]
-                for b in range(16)
-            ]
-        )
+        g = r[f"sync_rra@15/C={C}"] - r[f"one_rra@15/C={C}"]
         assert math.isclose(float(values[C]), g, abs_tol=1e-6), (C, values[C], g)
     print("exercise 2: correct")
 

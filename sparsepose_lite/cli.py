@@ -27,8 +27,9 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         "write synthetic-world sequences to disk in CO3D's format",
     ),
     "evaluate": (
-        "sparsepose_lite.evaluate",
-        "score pose methods on test sequences: metrics.csv, summary.json, tables",
+        "sparsepose_lite.evaluation",
+        "score pose methods on the sequences of a CO3D-format root: metrics.csv, summary.json, "
+        "tables",
     ),
     "figures": (
         "sparsepose_lite.figures",

@@ -11,9 +11,11 @@ import torch  # noqa: E402
 
 from sparsepose_lite import cli  # noqa: E402
 from sparsepose_lite import figures as fg  # noqa: E402
-from sparsepose_lite.evaluate import CSV_COLUMNS  # noqa: E402
+from sparsepose_lite.evaluation import CSV_COLUMNS, RECORDS, evaluate  # noqa: E402
+from sparsepose_lite.files import sha256_file  # noqa: E402
+from sparsepose_lite.metrics import METRIC_KEYS as METRICS  # noqa: E402
 
-METRICS = ("rra@10", "rra@15", "rra@30", "cc@0.1", "cc@0.2", "t@0.2")
+from .generated import tiny_root  # noqa: E402
 
 
 def _row(method, views, category, value, seconds):
@@ -214,23 +216,11 @@ def tiny_config(**kw):
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    from sparsepose_lite.data.generate import generate
     from sparsepose_lite.model import SparsePose
     from sparsepose_lite.model.inference import save_model
-    from sparsepose_lite.world import TEST_CATEGORIES
 
     d = tmp_path_factory.mktemp("tiny")
-    generate(
-        d / "root",
-        "test",
-        sequences_per_category=1,
-        frames=12,
-        image_size=32,
-        seed=0,
-        categories=list(TEST_CATEGORIES[:2]),
-        workers=1,
-        progress=False,
-    )
+    tiny_root(d / "root")
     torch.manual_seed(0)
     save_model(SparsePose(tiny_config()), d / "model.pt")
     return d
@@ -257,7 +247,6 @@ def test_figure_poses_are_the_evaluations_poses(tiny, tmp_path):
     camera-centre examples."""
     from sparsepose_lite.baselines import base, register_method
     from sparsepose_lite.baselines.learned import InitialEstimate, SparsePoseMethod
-    from sparsepose_lite.evaluate import _sha256
     from sparsepose_lite.figures.make import stored_poses
 
     seen = {}
@@ -275,8 +264,6 @@ def test_figure_poses_are_the_evaluations_poses(tiny, tmp_path):
     probe(SparsePoseMethod, "sp-probe")
     probe(InitialEstimate, "init-probe")
     try:
-        from sparsepose_lite.evaluate import evaluate
-
         evaluate(
             tiny / "root",
             ["sp-probe", "init-probe"],
@@ -297,7 +284,7 @@ def test_figure_poses_are_the_evaluations_poses(tiny, tmp_path):
             checkpoint=str(tiny / "model.pt"),
             progress=False,
         )
-        stored = stored_poses(tmp_path / "eval", _sha256(str(tiny / "model.pt")))
+        stored = stored_poses(tmp_path / "eval", sha256_file(tiny / "model.pt"))
         not_ours = stored_poses(tmp_path / "eval", "another-checkpoint")
     finally:
         base._REGISTRY.pop("sp-probe", None)
@@ -336,8 +323,6 @@ def test_lstm_steps_records(tiny):
 
 
 def test_make_figures_reruns_then_reuses_its_caches(tiny, tmp_path):
-    from sparsepose_lite.evaluate import evaluate
-
     results = tmp_path / "eval"
     evaluate(
         tiny / "root",
@@ -363,7 +348,7 @@ def test_make_figures_reruns_then_reuses_its_caches(tiny, tmp_path):
     assert {p["method"] for p in poses} == {"identity", "sparsepose"}
     steps = list(csv.DictReader(open(out / "lstm_steps.csv")))
     assert {int(r["steps"]) for r in steps} == {0, 1, 2}
-    fig_lines = _lines(fg.plot_lstm_steps(fg._read_csv(out / "lstm_steps.csv")))
+    fig_lines = _lines(fg.plot_lstm_steps(fg.read_lstm_steps_csv(out / "lstm_steps.csv")))
     assert list(fig_lines["rra@15"].get_xdata()) == [0, 1, 2]
     plt.close("all")
     # a reader without data or checkpoint: the caches make the same figures
@@ -404,6 +389,42 @@ def test_pair_errors_by_angle_hand_worked():
     assert err[0] == pytest.approx(0, abs=1e-6) and torch.isinf(err[1:]).all()
 
 
+def test_accuracy_by_angle_from_records_alone_hand_worked():
+    # cameras at yaw 0, 30 and 100 degrees (true pair angles 30, 100, 70); an unregistered
+    # camera's pairs count as wrong
+    R_gt = torch.stack([_rz(0), _rz(30), _rz(100)])
+    R_pred = torch.stack([_rz(0), _rz(30), _rz(70)])  # pair errors 0, 30, 30
+
+    def record(method, R, registered=(True, True, True)):
+        return {
+            "method": method,
+            "views": 3,
+            "R": R.tolist(),
+            "R_gt": R_gt.tolist(),
+            "cameras_registered": list(registered),
+        }
+
+    records = [
+        record("m", R_pred),
+        record("oracle", R_gt),
+        record("oracle", R_gt, (True, True, False)),
+        {"method": "old", "views": 3, "R": R_pred.tolist()},  # no R_gt: skipped
+    ]
+    rows = fg.accuracy_by_angle(records, bins=(0, 45, 90, 180))
+    table = {(r["method"], r["angle"]): (r["pairs"], r["accuracy"]) for r in rows}
+    assert table == {
+        ("m", "0-45"): (1, 1.0),  # (0, 1) at 30 deg, error 0
+        ("m", "45-90"): (1, 0.0),  # (1, 2) at 70 deg, error 30
+        ("m", "90-180"): (1, 0.0),  # (0, 2) at 100 deg, error 30
+        ("oracle", "0-45"): (2, 1.0),
+        ("oracle", "45-90"): (2, 0.5),  # camera 2 unregistered in the second record
+        ("oracle", "90-180"): (2, 0.5),
+    }
+    assert [r["lo"] for r in rows[:3]] == [0.0, 45.0, 90.0] and rows[2]["hi"] == 180.0
+    assert fg.accuracy_by_angle(records, threshold=31.0, bins=(0, 180))[0]["accuracy"] == 1.0
+    assert not fg.has_poses(records[-1]) and fg.has_poses(records[0])
+
+
 def _oracle_records(root, views=(3, 4)):
     """Records whose poses are the ground truth (in the dataset's canonical frame)."""
     from sparsepose_lite.data.dataset import CO3DDataset
@@ -420,62 +441,76 @@ def _oracle_records(root, views=(3, 4)):
                     "category": s.category,
                     "sequence": s.sequence_name,
                     "frame_numbers": sample["frame_numbers"].tolist(),
-                    "R": sample["R"].tolist(),
+                    "R": sample["R_canonical"].tolist(),
+                    "R_gt": sample["R"].tolist(),
                     "cameras_registered": [True] * C,
                 }
             )
     return recs
 
 
-def test_accuracy_by_angle_oracle_identity_and_swapped_frames(tiny):
-    root = tiny / "root"
-    oracle = _oracle_records(root)
-    rows = fg.accuracy_by_angle(oracle, root, bins=(0, 15, 180))
+def test_accuracy_by_angle_oracle_identity_and_swapped_cameras(tiny):
+    oracle = _oracle_records(tiny / "root")
+    rows = fg.accuracy_by_angle(oracle, bins=(0, 15, 180))
     assert {r["angle"] for r in rows} == {"0-15", "15-180"}
     assert sum(r["pairs"] for r in rows) == 2 * (3 + 6)  # 2 sequences x (3 + 6 pairs)
-    assert all(r["accuracy"] == 1.0 for r in rows if r["pairs"])  # the frames map right
+    # the poses in another world frame (canonical) against the world ground truth: all right
+    assert all(r["accuracy"] == 1.0 for r in rows if r["pairs"])
     # the identity guess errs by exactly the true angle: right below 15 degrees, wrong above
     ident = [
         {**r, "method": "identity", "R": torch.eye(3).expand(r["views"], 3, 3).tolist()}
         for r in oracle
     ]
-    rows = {r["angle"]: r for r in fg.accuracy_by_angle(ident, root, bins=(0, 15, 180))}
+    rows = {r["angle"]: r for r in fg.accuracy_by_angle(ident, bins=(0, 15, 180))}
     assert rows["15-180"]["pairs"] > 0 and rows["15-180"]["accuracy"] == 0.0
     assert rows["0-15"]["pairs"] == 0 or rows["0-15"]["accuracy"] == 1.0
-    # frame numbers that do not match the poses (two cameras swapped) are caught as errors
-    swapped = [
-        {
-            **r,
-            "frame_numbers": [
-                r["frame_numbers"][1],
-                r["frame_numbers"][0],
-                *r["frame_numbers"][2:],
-            ],
-        }
-        for r in oracle
-    ]
-    rows = fg.accuracy_by_angle(swapped, root, bins=(0, 180))
+    # a ground truth whose cameras are in another order than the poses' is caught as errors
+    swapped = [{**r, "R_gt": [r["R_gt"][1], r["R_gt"][0], *r["R_gt"][2:]]} for r in oracle]
+    rows = fg.accuracy_by_angle(swapped, bins=(0, 180))
     assert rows[0]["accuracy"] < 1.0
-    # records of another root: a clear error naming the sequence and the fix
-    other = [{**oracle[0], "frame_numbers": [10_000, *oracle[0]["frame_numbers"][1:]]}]
-    with pytest.raises(ValueError, match=r"no frames \[10000\].*--data"):
-        fg.accuracy_by_angle(other, root)
+
+
+def test_angles_from_the_records_equal_angles_from_the_roots_annotations(tiny, tmp_path):
+    """The table from the ground truth stored in the records is the one the figure made when
+    it looked the frames up in the root's annotations."""
+    from sparsepose_lite.data.co3d import load_category
+    from sparsepose_lite.files import read_jsonl
+
+    evaluate(tiny / "root", ["identity", "random"], [3, 4], 1, tmp_path / "eval", progress=False)
+    records = read_jsonl(tmp_path / "eval" / RECORDS)
+    looked_up = []
+    for r in records:
+        seq = next(
+            s
+            for s in load_category(tiny / "root", r["category"], check_files=False)
+            if s.sequence_name == r["sequence"]
+        )
+        position = {f.frame_number: i for i, f in enumerate(seq.frames)}
+        R_gt = seq.R[[position[n] for n in r["frame_numbers"]]]
+        looked_up.append({**r, "R_gt": R_gt.tolist()})
+    ours, annotations = fg.accuracy_by_angle(records), fg.accuracy_by_angle(looked_up)
+    assert [(r["method"], r["angle"], r["pairs"]) for r in ours] == [
+        (r["method"], r["angle"], r["pairs"]) for r in annotations
+    ]
+    for a, b in zip(ours, annotations, strict=True):
+        assert a["accuracy"] == pytest.approx(b["accuracy"], nan_ok=True)
+    assert sum(r["pairs"] for r in ours if r["method"] == "random") == 2 * (3 + 6)
 
 
 def test_make_figures_angles_from_stored_poses(tiny, tmp_path):
-    from sparsepose_lite.evaluate import RECORDS, evaluate
-
     ev = tmp_path / "eval"
     evaluate(tiny / "root", ["identity", "random"], [3, 4], 1, ev, progress=False)
-    # one method's records as an older evaluate wrote them: without poses
+    # one method's records as an older evaluate wrote them: without the ground truth
     lines = (ev / RECORDS).read_text().splitlines()
     stripped = []
     for line in lines:
         r = json.loads(line)
         if r["method"] == "random":
-            r.pop("R")
+            r.pop("R_gt")
         stripped.append(json.dumps(r))
     (ev / RECORDS).write_text("\n".join(stripped) + "\n")
+    # the data root is not read: the records alone make the figure
+    (ev / "evaluate.json").write_text(json.dumps({"data": "/nonexistent", "seed": 0}))
     res = fg.make_figures(ev, tmp_path / "figs", only=["angles"], progress=False)
     assert (tmp_path / "figs" / "angles.png").stat().st_size > 2000
     table = list(csv.DictReader(open(tmp_path / "figs" / "angles.csv")))

@@ -216,8 +216,7 @@ def _ddp_grad_worker(rank, world, port, result_dir):
 
 
 def _fixed_batch():
-    from sparsepose_lite.data.dataset import OnTheFlyDataset, collate
-    from sparsepose_lite.train import to_model_batch
+    from sparsepose_lite.data.dataset import OnTheFlyDataset, collate, to_model_batch
 
     ds = OnTheFlyDataset(
         split="train", num_views=3, image_size=32, length=4, n_frames=20, mode="eval", seed=5
@@ -315,20 +314,6 @@ def test_init_from_may_change_the_loss_and_train_only_freezes_the_rest(tmp_path)
         train(replace(tuned, train_only=("decoder",)), tmp_path / "c", progress=False)
 
 
-def test_plot_stages_offsets_each_stage_by_the_previous_ones(tmp_path):
-    from sparsepose_lite.train.monitor import plot_stages
-
-    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
-    a.write_text(
-        "step,train_seconds,rra@15,init_rra@15,win_rra@15\n1,60,0.1,0.1,0.9\n2,120,0.2,0.1,\n"
-    )
-    b.write_text("step,train_seconds,rra@15,init_rra@15,win_rra@15\n1,30,0.3,0.2,nan\n")
-    pts = plot_stages([("short", a), ("wide", b)], tmp_path / "curve.png")
-    assert pts["rra@15"] == [(1.0, 10.0), (2.0, 20.0), (2.5, 30.0)]
-    assert pts["win_rra@15"] == [(1.0, 90.0)]  # empty and NaN windows are left out
-    assert (tmp_path / "curve.png").stat().st_size > 1000
-
-
 def test_set_adds_to_the_presets_switches():
     import argparse
 
@@ -343,7 +328,7 @@ def test_set_adds_to_the_presets_switches():
 
 
 def test_heldout_dataset_is_the_fixed_evaluation_set():
-    from sparsepose_lite.train import heldout_dataset
+    from sparsepose_lite.data.heldout import heldout_dataset
     from sparsepose_lite.world import TEST_CATEGORIES
 
     ds = heldout_dataset(4, 2, image_size=32)
@@ -357,18 +342,19 @@ def test_heldout_dataset_is_the_fixed_evaluation_set():
 
 def test_evaluate_model_feeds_the_model_its_own_input_size(monkeypatch):
     # a 32-px model scored under a RunConfig whose image_size is the default 64
+    from sparsepose_lite.evaluation import heldout
     from sparsepose_lite.model import SparsePose
     from sparsepose_lite.model.config import get_preset
-    from sparsepose_lite.train import evaluate_model, monitor
+    from sparsepose_lite.train import evaluate_model
 
     model = SparsePose(get_preset("cpu").replace(**TINY_MODEL, image_size=32))
-    sizes, real = [], monitor.heldout_dataset
+    sizes, real = [], heldout.heldout_dataset
 
     def spy(C, sequences, image_size, *args):
         sizes.append(image_size)
         return real(C, sequences, image_size, *args)
 
-    monkeypatch.setattr(monitor, "heldout_dataset", spy)
+    monkeypatch.setattr(heldout, "heldout_dataset", spy)
     cfg = RunConfig(eval_sequences=1, eval_views=(3,), n_frames=20)
     assert cfg.image_size == 64
     res = evaluate_model(model, cfg, "cpu")

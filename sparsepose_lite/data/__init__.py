@@ -2,12 +2,15 @@
 
 * :mod:`sparsepose_lite.data.co3d` -- CO3D v2's layout and annotation schema, read (validated,
   cameras converted to OpenCV) and written.
-* :mod:`sparsepose_lite.data.files` -- atomic, reproducible file writes and CO3D's image, mask
-  and depth encodings (re-exported by ``co3d``; neither imports torch at import time).
+* :mod:`sparsepose_lite.data.encodings` -- CO3D's ``.jgz``, image, mask and depth encodings
+  (re-exported by ``co3d``; neither imports torch at import time).
 * :mod:`sparsepose_lite.data.generate` -- ``sparsepose-lite generate``: the synthetic world to
   disk in that format, reproducibly and resumably.
 * :mod:`sparsepose_lite.data.dataset` -- :class:`CO3DDataset` (any CO3D-format root),
-  :class:`OnTheFlyDataset` (rendered in memory), sampling protocols and :func:`collate`.
+  :class:`OnTheFlyDataset` (rendered in memory), sampling protocols, :func:`collate` and
+  :func:`to_model_batch`.
+* :mod:`sparsepose_lite.data.heldout` -- :func:`heldout_dataset`, the world's fixed held-out
+  set that training's evaluation scores.
 
 Names are imported lazily so that ``import sparsepose_lite.data`` (and the CLI) stay fast.
 """
@@ -21,6 +24,8 @@ _LAZY = {
     "CO3DDataset": "dataset",
     "OnTheFlyDataset": "dataset",
     "collate": "dataset",
+    "heldout_dataset": "heldout",
+    "to_model_batch": "dataset",
     "sample_frame_indices": "dataset",
     "load_category": "co3d",
     "list_categories": "co3d",

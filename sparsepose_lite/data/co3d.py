@@ -45,9 +45,8 @@ from typing import Any
 
 import numpy as np
 
-from .files import (  # re-exported: the format's file readers and writers
-    atomic_write_bytes,
-    dumps_json,
+from ..files import atomic_write_bytes, dumps_json, read_json, write_json  # re-exported
+from .encodings import (  # re-exported: the format's file readers and writers
     encode_depth,
     encode_image,
     encode_mask,
@@ -57,9 +56,7 @@ from .files import (  # re-exported: the format's file readers and writers
     load_image,
     load_mask,
     read_jgz,
-    read_json,
     write_jgz,
-    write_json,
 )
 
 __all__ = [

@@ -564,3 +564,19 @@ def collate(batch: list[dict[str, Any]]) -> dict[str, Any]:
             out[key] = [s[key] for s in batch]
     out["view_mask"] = torch.arange(Cmax)[None] < torch.tensor(sizes)[:, None]
     return out
+
+
+def to_model_batch(batch: dict[str, Any], device) -> dict[str, Any]:
+    """A batch from :func:`collate` -> the model's batch dict, on ``device``.
+
+    Returns:
+        ``images (B, C, 3, H, W)``, ``K (B, C, 3, 3)``, ``R (B, C, 3, 3)`` and ``t (B, C, 3)``
+        in the canonical frame (the training targets), and ``mask (B, C)``.
+    """
+    return {
+        "images": batch["images"].to(device, non_blocking=True),
+        "K": batch["K"].to(device),
+        "R": batch["R_canonical"].to(device),
+        "t": batch["t_canonical"].to(device),
+        "mask": batch["view_mask"].to(device),
+    }

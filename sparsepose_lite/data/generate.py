@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..files import check_resume_manifest
 from .co3d import (
     FRAME_ANNOTATIONS,
     SEQUENCE_ANNOTATIONS,
@@ -71,6 +72,37 @@ def sequence_seed(seed: int, category: str, index: int) -> int:
 def sequence_name(category: str, index: int, seed: int) -> str:
     """Sequence folder name; unique across categories and seeds, as CO3D's are."""
     return f"{category}_s{seed}_{index:04d}"
+
+
+def world_sequence(manifest: dict, category: str, name: str, image_size: int):
+    """The world's sequence behind a sequence that ``generate`` wrote, at another image size.
+
+    Args:
+        manifest: the settings ``generate`` stored in the root (``generate_<split>.json``).
+        category: the sequence's category.
+        name: the sequence's folder name.
+        image_size: the side to render at (the cameras' intrinsics scale with it).
+
+    Returns:
+        the :class:`sparsepose_lite.world.sequence.Sequence` with the root's orbit, or ``None`` when
+        ``name`` is not a name :func:`sequence_name` gives with the manifest's seed (a sequence
+        from elsewhere).
+    """
+    seed = int(manifest["seed"])
+    prefix = f"{category}_s{seed}_"
+    digits = name[len(prefix) :]
+    if not (name.startswith(prefix) and digits.isdigit()):
+        return None
+    index = int(digits)
+    if sequence_name(category, index, seed) != name:  # e.g. unpadded digits
+        return None
+    return _world().make_sequence(
+        category,
+        sequence_seed(seed, category, index),
+        n_frames=int(manifest["frames"]),
+        image_size=image_size,
+        background=manifest.get("background", "world"),
+    )
 
 
 def _world():
@@ -290,17 +322,7 @@ def generate(
         "image_format": image_format,
         "background": background,
     }
-    manifest = out / f"generate_{split}.json"
-    if manifest.is_file():
-        old = read_json(manifest)
-        if old != settings:
-            diff = {k: (old.get(k), v) for k, v in settings.items() if old.get(k) != v}
-            raise ValueError(
-                f"{out} was generated with other settings {diff} (old, new); "
-                "use the same settings to resume, or a new --out"
-            )
-    else:
-        write_json(manifest, settings)
+    check_resume_manifest(out / f"generate_{split}.json", settings, "a generated dataset")
 
     for c in cats:  # leftovers of an interrupted run
         cdir = out / c

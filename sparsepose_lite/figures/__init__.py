@@ -22,11 +22,12 @@ figure                      what it shows                                       
 ==========================  ======================================================  ==========
 
 (*) These two re-run methods on a few of the same sequences, with exactly the evaluation's
-inputs (views, order, crops, seeds), where ``records.jsonl`` holds no poses for them (it does
-for every method since poses were stored; ``lstm_steps`` always re-runs the checkpoint, with
-other step counts); the data root is read from ``RESULTS/evaluate.json``.
-(+) From the poses in ``records.jsonl`` and the ground truth in the test root's annotations
-(:mod:`~.angles`); methods whose records predate stored poses are listed as missing.
+inputs (views, order, crops, seeds: :class:`sparsepose_lite.evaluation.EvaluationProblems`),
+where ``records.jsonl`` holds no poses for them (it does for every method since poses were
+stored; ``lstm_steps`` always re-runs the checkpoint, with other step counts); the data root is
+read from ``RESULTS/evaluate.json``.
+(+) From the poses and their ground truth in ``records.jsonl`` (:mod:`~.angles`; no data root
+is read); methods whose records predate stored poses and ground truth are listed as missing.
 What the re-runs (*) computed is cached in ``--out`` (``poses.jsonl``, ``lstm_steps.csv``),
 so a second run (or a reader of committed results) needs neither the data nor the checkpoint.
 Without a checkpoint and without a cache, the ``lstm_steps`` figure is skipped (the index says
@@ -39,7 +40,7 @@ categories of its ``metrics.csv`` rows (equal to ``summary.json``'s mean).
 The package: :mod:`~.curves` (accuracy against C, ablations, LSTM steps), :mod:`~.angles`
 (accuracy against the pair's angle), :mod:`~.cameras`
 (camera-centre panels), :mod:`~.timing`, :mod:`~.poses` (re-running methods for the poses, and
-their caches), :mod:`~.files` (atomic writes, PNG + PDF, ``metrics.csv``), :mod:`~.make`
+their caches), :mod:`~.files` (PNG + PDF, ``metrics.csv``), :mod:`~.make`
 (:func:`make_figures`, the index) and :mod:`~.cli` (``configure_parser``, ``main``).
 
 >>> rows = [{"method": "identity", "views": 3, "category": "a", "rra@15": 0.5},
@@ -48,7 +49,13 @@ their caches), :mod:`~.files` (atomic writes, PNG + PDF, ``metrics.csv``), :mod:
 {'identity': ([3], [37.5])}
 """
 
-from .angles import ANGLE_BINS, accuracy_by_angle, pair_errors_by_angle, plot_accuracy_by_angle
+from .angles import (
+    ANGLE_BINS,
+    accuracy_by_angle,
+    has_poses,
+    pair_errors_by_angle,
+    plot_accuracy_by_angle,
+)
 from .cameras import aligned_centers, plot_camera_centers
 from .cli import configure_parser, main
 from .curves import (
@@ -65,17 +72,14 @@ from .curves import (
     plot_lstm_steps,
 )
 from .files import DPI, read_metrics_csv, save_figure
-from .files import _atomic_write_text as _atomic_write_text
-from .make import CACHE_KEYS, CAPTIONS, FIGURES, make_figures, write_index
-from .make import _spread as _spread
+from .make import CACHE_KEYS, CAPTIONS, FIGURES, evenly_spread, make_figures, write_index
 from .poses import (
     LSTM_STEPS,
     compute_pose_examples,
-    eval_problems,
     lstm_steps_poses,
     lstm_steps_records,
+    read_lstm_steps_csv,
 )
-from .poses import _read_csv as _read_csv
 from .timing import plot_timing, timing_markdown, timing_rows
 
 __all__ = [
@@ -96,8 +100,9 @@ __all__ = [
     "aligned_centers",
     "compute_pose_examples",
     "configure_parser",
-    "eval_problems",
+    "evenly_spread",
     "find_ablations",
+    "has_poses",
     "lstm_steps_curve",
     "lstm_steps_poses",
     "lstm_steps_records",
@@ -109,6 +114,7 @@ __all__ = [
     "plot_camera_centers",
     "plot_lstm_steps",
     "plot_timing",
+    "read_lstm_steps_csv",
     "read_metrics_csv",
     "save_figure",
     "timing_markdown",

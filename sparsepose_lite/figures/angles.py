@@ -3,17 +3,16 @@ the true angle between its two cameras, for each method whose ``evaluate`` recor
 
 RRA@15 is a mean over all pairs of cameras; split by the pair's true angle it says *which*
 baselines a method gets right (the paper's argument is that learned poses hold at the wide
-baselines where feature matching fails). The ground truth comes from the test root's
-annotations (no images are read): relative rotations do not depend on the world frame, so the
-annotation's cameras serve as they are.
+baselines where feature matching fails). The ground truth is the one each record stores
+beside its prediction (``R_gt``, :mod:`sparsepose_lite.evaluation.records`): relative rotations
+do not depend on the world frame, so the annotations' cameras serve as they are, and no data
+root is read.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Iterable, Sequence
-from pathlib import Path
 from typing import Any
 
 from .curves import _style
@@ -61,17 +60,21 @@ def pair_errors_by_angle(R_pred, R_gt, registered=None) -> tuple[Any, Any]:
     return true, err
 
 
+def has_poses(record: dict[str, Any]) -> bool:
+    """Whether an ``evaluate`` record holds the predicted and the true rotations (records
+    from before evaluate stored them do not)."""
+    return "R" in record and "R_gt" in record
+
+
 def accuracy_by_angle(
     records: Iterable[dict[str, Any]],
-    root: str | os.PathLike,
     threshold: float = 15.0,
     bins: Sequence[float] = ANGLE_BINS,
 ) -> list[dict[str, Any]]:
     """Per method and angle bin: the pairs and the fraction within ``threshold`` degrees.
 
     Args:
-        records: ``evaluate`` records (those without ``R`` are skipped).
-        root: the CO3D-format test root the records were evaluated on.
+        records: ``evaluate`` records (those without ``R`` and ``R_gt`` are skipped).
         threshold: the RRA threshold, degrees.
         bins: bin edges of the true pair angle, degrees.
 
@@ -81,32 +84,16 @@ def accuracy_by_angle(
     """
     import torch
 
-    from ..data import co3d
-
-    sequences: dict[tuple[str, str], Any] = {}
     true_by: dict[str, list] = {}
     err_by: dict[str, list] = {}
     for r in records:
-        if "R" not in r:
+        if not has_poses(r):
             continue
-        key = (r["category"], r["sequence"])
-        if key not in sequences:
-            for s in co3d.load_category(root, r["category"], check_files=False):
-                sequences[s.category, s.sequence_name] = s
-        seq = sequences.get(key)
-        if seq is None:
-            raise ValueError(f"{root}: no sequence {key[1]!r} in category {key[0]!r}")
-        position = {f.frame_number: i for i, f in enumerate(seq.frames)}
-        unknown = [int(n) for n in r["frame_numbers"] if int(n) not in position]
-        if unknown:
-            raise ValueError(
-                f"{root}: {key[0]}/{key[1]} has no frames {unknown}; were the records made on "
-                "another test root? (figures --data ROOT picks the one they were made on)"
-            )
-        R_gt = seq.R[[position[int(n)] for n in r["frame_numbers"]]]
         registered = torch.tensor(r.get("cameras_registered", [True] * len(r["R"])))
         true, err = pair_errors_by_angle(
-            torch.tensor(r["R"], dtype=torch.float64), R_gt, registered
+            torch.tensor(r["R"], dtype=torch.float64),
+            torch.tensor(r["R_gt"], dtype=torch.float64),
+            registered,
         )
         true_by.setdefault(r["method"], []).append(true)
         err_by.setdefault(r["method"], []).append(err)
@@ -163,22 +150,11 @@ def plot_accuracy_by_angle(rows: Sequence[dict[str, Any]], threshold: float = 15
     return fig
 
 
-def latest_records(path: str | os.PathLike) -> list[dict[str, Any]]:
-    """The records ``metrics.csv`` was made from: the last one per (method, C, sequence), as
-    ``evaluate`` keeps them (a rerun with another checkpoint replaces the learned ones)."""
-    from ..evaluate import read_records
-
-    latest: dict[tuple, dict] = {}
-    for r in read_records(Path(path)):
-        latest[r["method"], int(r["views"]), r["category"], r["sequence"]] = r
-    return list(latest.values())
-
-
 __all__ = [
     "ANGLE_BINS",
     "accuracy_by_angle",
     "angle_bin_labels",
-    "latest_records",
+    "has_poses",
     "pair_errors_by_angle",
     "plot_accuracy_by_angle",
 ]

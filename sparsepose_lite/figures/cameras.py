@@ -42,9 +42,6 @@ def plot_camera_centers(examples: Sequence[dict[str, Any]], methods: Sequence[st
         the figure.
     """
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
-
-    from ..viz import plot_centers_xy
 
     if not examples:
         raise ValueError("plot_camera_centers: no examples")
@@ -69,42 +66,7 @@ def plot_camera_centers(examples: Sequence[dict[str, Any]], methods: Sequence[st
             if e is None:
                 ax.set_axis_off()
                 continue
-            gt, pred = aligned_centers(e)
-            reg = e["registered"]
-            plot_centers_xy(ax, gt, color="k", annotate=False, size=12)
-            ax.scatter(gt[:1, 0], gt[:1, 1], color="tab:green", s=30, marker="s", zorder=4)
-            if pred is None:
-                ax.add_patch(
-                    Rectangle(
-                        (0, 0), 1, 1, transform=ax.transAxes, color="0.6", alpha=0.6, zorder=5
-                    )
-                )
-                ax.text(
-                    0.5,
-                    0.5,
-                    f"failed\n{sum(reg)}/{len(reg)} registered",
-                    transform=ax.transAxes,
-                    ha="center",
-                    va="center",
-                    fontsize=8,
-                    zorder=6,
-                )
-            else:
-                p = pred[[k for k, r in enumerate(reg) if r]]
-                plot_centers_xy(ax, p, color="tab:red", annotate=False, size=12)
-                if reg[0]:
-                    ax.scatter(pred[:1, 0], pred[:1, 1], color="tab:green", s=30, zorder=4)
-                for a, b in zip(gt[list(map(bool, reg))], p, strict=True):
-                    ax.plot([a[0], b[0]], [a[1], b[1]], color="tab:red", linewidth=0.5, alpha=0.5)
-                if not all(reg):
-                    ax.text(
-                        0.02,
-                        0.02,
-                        f"{sum(reg)}/{len(reg)} registered",
-                        fontsize=6,
-                        transform=ax.transAxes,
-                        color="0.4",
-                    )
+            _draw_panel(ax, e)
             ax.set_xlabel("x (world)" if i == len(keys) - 1 else "", fontsize=8)
             ax.set_ylabel(f"{key[1]}, C={key[0]}\ny (world)" if j == 0 else "", fontsize=8)
     fig.suptitle(
@@ -114,3 +76,46 @@ def plot_camera_centers(examples: Sequence[dict[str, Any]], methods: Sequence[st
     )
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.25 / fig.get_figheight()))  # room for the title
     return fig
+
+
+def _draw_panel(ax, example: dict[str, Any]) -> None:
+    """One example's centres: ground truth black, the aligned prediction red, camera 0 green;
+    a gray "failed" box where fewer than 3 cameras were registered."""
+    from matplotlib.patches import Rectangle
+
+    from ..viz import plot_centers_xy
+
+    gt, pred = aligned_centers(example)
+    reg = example["registered"]
+    plot_centers_xy(ax, gt, color="k", annotate=False, size=12)
+    ax.scatter(gt[:1, 0], gt[:1, 1], color="tab:green", s=30, marker="s", zorder=4)
+    if pred is None:
+        ax.add_patch(
+            Rectangle((0, 0), 1, 1, transform=ax.transAxes, color="0.6", alpha=0.6, zorder=5)
+        )
+        ax.text(
+            0.5,
+            0.5,
+            f"failed\n{sum(reg)}/{len(reg)} registered",
+            transform=ax.transAxes,
+            ha="center",
+            va="center",
+            fontsize=8,
+            zorder=6,
+        )
+        return
+    p = pred[[k for k, r in enumerate(reg) if r]]
+    plot_centers_xy(ax, p, color="tab:red", annotate=False, size=12)
+    if reg[0]:
+        ax.scatter(pred[:1, 0], pred[:1, 1], color="tab:green", s=30, zorder=4)
+    for a, b in zip(gt[list(map(bool, reg))], p, strict=True):
+        ax.plot([a[0], b[0]], [a[1], b[1]], color="tab:red", linewidth=0.5, alpha=0.5)
+    if not all(reg):
+        ax.text(
+            0.02,
+            0.02,
+            f"{sum(reg)}/{len(reg)} registered",
+            fontsize=6,
+            transform=ax.transAxes,
+            color="0.4",
+        )

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from ..evaluation.cli import add_run_options, apply_run_options
 from .curves import ABLATIONS
 from .make import FIGURES, make_figures
 
@@ -45,18 +46,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         default=1,
         help="sequences per category in lstm_steps (default 1)",
     )
-    parser.add_argument("--threads", type=int, default=None, help="torch threads")
-    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_run_options(parser)
 
 
 def main(args: argparse.Namespace) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import torch
-
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    apply_run_options(args, plotting=True)
     results, out, checkpoint = Path(args.results), args.out, args.checkpoint
     settings: dict[str, Any] = {
         "pose_sequences": args.pose_sequences,

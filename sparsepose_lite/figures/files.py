@@ -1,14 +1,12 @@
-"""Files of the figures: atomic writes, PNG + PDF output, and ``evaluate``'s ``metrics.csv``."""
+"""Files of the figures: PNG + PDF output, and ``evaluate``'s ``metrics.csv``."""
 
 from __future__ import annotations
 
-import csv
 import os
 from pathlib import Path
 from typing import Any
 
-from ..data.files import atomic_write_bytes
-from ..data.files import atomic_write_text as _atomic_write_text  # noqa: F401 (used by .make, .poses)
+from ..files import atomic_write_bytes, read_csv
 
 DPI = 100
 
@@ -39,18 +37,8 @@ def read_metrics_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no metrics.csv at {path} (run `sparsepose-lite evaluate` first)")
-    rows = []
-    with open(path, newline="", encoding="utf-8") as f:
-        for r in csv.DictReader(f):
-            row: dict[str, Any] = {}
-            for k, v in r.items():
-                if k in ("method", "category"):
-                    row[k] = v
-                elif k in ("views", "sequences"):
-                    row[k] = int(v)
-                else:
-                    row[k] = float(v)
-            rows.append(row)
+    columns = {"method": str, "category": str, "views": int, "sequences": int}
+    rows = read_csv(path, columns, default=float)
     if not rows:
         raise ValueError(f"{path}: no rows")
     return rows

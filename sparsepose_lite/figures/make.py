@@ -6,10 +6,18 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .angles import accuracy_by_angle, latest_records, plot_accuracy_by_angle
+from ..files import (
+    atomic_write_text,
+    read_jsonl,
+    write_csv,
+    write_json,
+    write_jsonl,
+)
+from .angles import accuracy_by_angle, has_poses, plot_accuracy_by_angle
 from .cameras import plot_camera_centers
 from .curves import (
     FLOORS,
@@ -20,16 +28,8 @@ from .curves import (
     plot_accuracy_vs_views,
     plot_lstm_steps,
 )
-from .files import _atomic_write_text, read_metrics_csv, save_figure
-from .poses import (
-    LSTM_STEPS,
-    _read_csv,
-    _read_jsonl,
-    _write_csv,
-    _write_jsonl,
-    compute_pose_examples,
-    lstm_steps_records,
-)
+from .files import read_metrics_csv, save_figure
+from .poses import LSTM_STEPS, compute_pose_examples, lstm_steps_records, read_lstm_steps_csv
 from .timing import plot_timing, timing_markdown, timing_rows
 
 CACHE_KEYS = "cache_keys.json"  # the settings each cache in --out was computed with
@@ -68,24 +68,14 @@ CAPTIONS = {
 }
 
 
-def _eval_config(results: Path) -> dict[str, Any]:
-    path = results / "evaluate.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"no evaluate.json in {results} (not an evaluate output folder)")
-    return json.loads(path.read_text())
-
-
 def stored_poses(results: Path, ckpt_sha: str | None) -> dict[tuple, dict]:
     """``evaluate``'s records that hold poses, by ``(method, views, category, sequence)``; a
     learned method's only if made with the checkpoint ``ckpt_sha``."""
     from ..baselines import method_info
-    from ..evaluate import RECORDS, read_records
+    from ..evaluation.records import RECORDS, record_key
 
-    path = Path(results) / RECORDS
-    if not path.is_file():
-        return {}
     out = {}
-    for r in read_records(path):
+    for r in read_jsonl(Path(results) / RECORDS):
         if "R" not in r:
             continue
         try:
@@ -94,8 +84,70 @@ def stored_poses(results: Path, ckpt_sha: str | None) -> dict[tuple, dict]:
             continue
         if learned and r.get("checkpoint") != ckpt_sha:
             continue
-        out[r["method"], int(r["views"]), r["category"], r["sequence"]] = r
+        out[record_key(r)] = r
     return out
+
+
+@dataclass
+class _Run:
+    """What the figures of one :func:`make_figures` call share: the inputs, the settings the
+    caches in ``out`` were made with, and what was written or skipped."""
+
+    results: Path
+    out: Path
+    rows: list[dict[str, Any]]
+    checkpoint: str | os.PathLike | None
+    data: str | os.PathLike | None
+    progress: bool
+    written: dict[str, list[Path]] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+    cache_keys: dict[str, Any] = field(default_factory=dict)
+    checkpoint_sha: str | None = None
+
+    def __post_init__(self) -> None:
+        from ..files import read_json, sha256_file
+
+        if (self.out / CACHE_KEYS).is_file():
+            self.cache_keys = read_json(self.out / CACHE_KEYS)
+        if self.checkpoint is not None:
+            self.checkpoint_sha = sha256_file(self.checkpoint)
+
+    @property
+    def evaluated(self) -> list[str]:
+        return list(dict.fromkeys(r["method"] for r in self.rows))
+
+    @property
+    def floor_rows(self) -> list[dict[str, Any]]:
+        return [r for r in self.rows if r["method"] in FLOORS]
+
+    def data_root(self) -> Path:
+        """``data``, or the root named in ``results/evaluate.json``."""
+        if self.data is not None:
+            return Path(self.data)
+        path = self.results / "evaluate.json"
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"no evaluate.json in {self.results} (not an evaluate output folder)"
+            )
+        return Path(json.loads(path.read_text())["data"])
+
+    def eval_seed(self) -> int:
+        path = self.results / "evaluate.json"
+        return int(json.loads(path.read_text())["seed"]) if path.is_file() else 0
+
+    def cached(self, name: str, key: dict) -> bool:
+        """Reuse a cache made with the same settings, or any cache when nothing can be re-run
+        (no checkpoint given: a reader of committed results)."""
+        if not (self.out / name).is_file():
+            return False
+        return self.cache_keys.get(name) == key or self.checkpoint is None
+
+    def remember(self, name: str, key: dict) -> None:
+        self.cache_keys[name] = key
+        write_json(self.out / CACHE_KEYS, self.cache_keys, indent=1)
+
+    def save(self, name: str, fig, *extra: Path) -> None:
+        self.written[name] = [*save_figure(fig, self.out, name), *extra]
 
 
 def make_figures(
@@ -133,8 +185,6 @@ def make_figures(
     Returns:
         ``{"written": {figure: [paths]}, "skipped": {figure: reason}, "timing": markdown}``.
     """
-    from ..evaluate import _sha256
-
     results = Path(results)
     out = Path(out) if out is not None else results / "figures"
     only = list(only or FIGURES)
@@ -143,145 +193,136 @@ def make_figures(
         raise ValueError(f"unknown figures {unknown}; choose from {list(FIGURES)}")
     rows = read_metrics_csv(results / "metrics.csv")
     out.mkdir(parents=True, exist_ok=True)
-    written: dict[str, list[Path]] = {}
-    skipped: dict[str, str] = {}
+    run = _Run(results, out, rows, checkpoint, data, progress)
     timing_md = ""
-    evaluated = list(dict.fromkeys(r["method"] for r in rows))
-    floor_rows = [r for r in rows if r["method"] in FLOORS]
-    cfg = None
-
-    def data_root() -> Path:
-        nonlocal cfg
-        if data is not None:
-            return Path(data)
-        cfg = cfg or _eval_config(results)
-        return Path(cfg["data"])
-
-    def eval_seed() -> int:
-        path = results / "evaluate.json"
-        return int(json.loads(path.read_text())["seed"]) if path.is_file() else 0
-
     if "rot_trans" in only:
         fig = plot_accuracy_vs_views(rows, METRICS_MAIN, "rotation and translation accuracy")
-        written["rot_trans"] = save_figure(fig, out, "rot_trans")
+        run.save("rot_trans", fig)
     if "rot_trans_10_30" in only:
-        fig = plot_accuracy_vs_views(rows, METRICS_OTHER, "other thresholds")
-        written["rot_trans_10_30"] = save_figure(fig, out, "rot_trans_10_30")
+        run.save("rot_trans_10_30", plot_accuracy_vs_views(rows, METRICS_OTHER, "other thresholds"))
     if "ablations" in only:
-        abl = Path(ablations) if ablations is not None else results.parent / "ablations"
-        found, missing = find_ablations(abl)
-        fig = plot_ablations(found, missing, floor_rows)
-        written["ablations"] = save_figure(fig, out, "ablations")
-        if missing:
-            skipped["ablations (partial)"] = f"not found under {abl}: {', '.join(missing)}"
+        folder = Path(ablations) if ablations is not None else results.parent / "ablations"
+        _ablations_figure(run, folder)
     if "timing" in only:
         C, table = timing_rows(rows)
         timing_md = timing_markdown(C, table)
-        _atomic_write_text(out / "timing.md", timing_md + "\n")
-        written["timing"] = [*save_figure(plot_timing(C, table), out, "timing"), out / "timing.md"]
-    keys = json.loads((out / CACHE_KEYS).read_text()) if (out / CACHE_KEYS).is_file() else {}
-    ckpt_sha = _sha256(checkpoint) if checkpoint is not None else None
-
-    def cached(name: str, key: dict) -> bool:
-        """Reuse a cache made with the same settings, or any cache when nothing can be re-run
-        (no checkpoint given: a reader of committed results)."""
-        if not (out / name).is_file():
-            return False
-        return keys.get(name) == key or checkpoint is None
-
-    def remember(name: str, key: dict) -> None:
-        keys[name] = key
-        _atomic_write_text(out / CACHE_KEYS, json.dumps(keys, indent=1, sort_keys=True) + "\n")
-
+        atomic_write_text(out / "timing.md", timing_md + "\n")
+        run.save("timing", plot_timing(C, table), out / "timing.md")
     if "camera_centers" in only:
-        methods = list(pose_methods or ["identity", *[m for m in evaluated if m not in FLOORS]])
-        dropped: list[str] = []
-        if checkpoint is None:
-            dropped = [m for m in methods if _needs_checkpoint(m)]
-            methods = [m for m in methods if m not in dropped]
-        key = {
-            "methods": methods,
-            "views": list(pose_views),
-            "sequences": pose_sequences,
-            "seed": eval_seed(),
-            "checkpoint": ckpt_sha,
-        }
-        if cached("poses.jsonl", key):
-            examples = _read_jsonl(out / "poses.jsonl")
-        else:
-            if checkpoint is None and dropped:
-                skipped["camera_centers (partial)"] = f"no --checkpoint for {dropped}"
-            examples = compute_pose_examples(
-                data_root(),
-                methods,
-                pose_views,
-                pose_sequences,
-                checkpoint=checkpoint,
-                seed=eval_seed(),
-                progress=progress,
-                stored=stored_poses(results, ckpt_sha),
-            )
-            _write_jsonl(out / "poses.jsonl", examples)
-            remember("poses.jsonl", key)
-        written["camera_centers"] = save_figure(
-            plot_camera_centers(examples), out, "camera_centers"
-        )
+        _camera_centers_figure(run, pose_methods, pose_views, pose_sequences)
     if "lstm_steps" in only:
-        trained = None
-        if checkpoint is not None:
-            from ..model.inference import load_model
-
-            trained = load_model(checkpoint).cfg.refine_steps
-        sv = list(steps_views or _spread(sorted({int(r["views"]) for r in rows}), 3))
-        key = {
-            "views": sv,
-            "sequences": steps_sequences,
-            "steps": sorted(steps),
-            "seed": eval_seed(),
-            "checkpoint": ckpt_sha,
-        }
-        records = None
-        if cached("lstm_steps.csv", key):
-            records = _read_csv(out / "lstm_steps.csv")
-        elif checkpoint is None:
-            skipped["lstm_steps"] = "needs --checkpoint (or a cached lstm_steps.csv)"
-        else:
-            records = lstm_steps_records(
-                checkpoint,
-                data_root(),
-                sv,
-                steps_sequences,
-                steps,
-                seed=eval_seed(),
-                progress=progress,
-            )
-            _write_csv(out / "lstm_steps.csv", records)
-            remember("lstm_steps.csv", key)
-        if records:
-            written["lstm_steps"] = save_figure(
-                plot_lstm_steps(records, floor_rows, trained), out, "lstm_steps"
-            )
+        _lstm_steps_figure(run, steps_views, steps_sequences, steps)
     if "angles" in only:
-        from ..evaluate import RECORDS
+        _angles_figure(run)
+    write_index(out, run.written, run.skipped, results)
+    return {"written": run.written, "skipped": run.skipped, "timing": timing_md}
 
-        records = latest_records(results / RECORDS) if (results / RECORDS).is_file() else []
-        records = [r for r in records if r["method"] in evaluated]
-        posed = [m for m in evaluated if any(r["method"] == m and "R" in r for r in records)]
-        unposed = [m for m in evaluated if m not in posed]
-        if not posed:
-            skipped["angles"] = "no evaluate records with poses in the results folder"
-        else:
-            table = accuracy_by_angle(records, data_root())
-            _write_csv(out / "angles.csv", table)
-            fig = plot_accuracy_by_angle(table)
-            written["angles"] = [*save_figure(fig, out, "angles"), out / "angles.csv"]
-            if unposed:
-                skipped["angles (partial)"] = (
-                    f"no stored poses for {', '.join(unposed)} (records from before evaluate "
-                    "stored them; rerun evaluate for these methods)"
-                )
-    write_index(out, written, skipped, results)
-    return {"written": written, "skipped": skipped, "timing": timing_md}
+
+def _ablations_figure(run: _Run, folder: Path) -> None:
+    found, missing = find_ablations(folder)
+    run.save("ablations", plot_ablations(found, missing, run.floor_rows))
+    if missing:
+        run.skipped["ablations (partial)"] = f"not found under {folder}: {', '.join(missing)}"
+
+
+def _camera_centers_figure(
+    run: _Run, pose_methods: Sequence[str] | None, views: Sequence[int], sequences: int
+) -> None:
+    """``camera_centers``, from the cache ``poses.jsonl`` or the poses :func:`~.poses.
+    compute_pose_examples` takes from the records (or runs)."""
+    methods = list(pose_methods or ["identity", *[m for m in run.evaluated if m not in FLOORS]])
+    dropped: list[str] = []
+    if run.checkpoint is None:
+        dropped = [m for m in methods if _needs_checkpoint(m)]
+        methods = [m for m in methods if m not in dropped]
+    key = {
+        "methods": methods,
+        "views": list(views),
+        "sequences": sequences,
+        "seed": run.eval_seed(),
+        "checkpoint": run.checkpoint_sha,
+    }
+    if run.cached("poses.jsonl", key):
+        examples = read_jsonl(run.out / "poses.jsonl")
+    else:
+        if run.checkpoint is None and dropped:
+            run.skipped["camera_centers (partial)"] = f"no --checkpoint for {dropped}"
+        examples = compute_pose_examples(
+            run.data_root(),
+            methods,
+            views,
+            sequences,
+            checkpoint=run.checkpoint,
+            seed=run.eval_seed(),
+            progress=run.progress,
+            stored=stored_poses(run.results, run.checkpoint_sha),
+        )
+        write_jsonl(run.out / "poses.jsonl", examples)
+        run.remember("poses.jsonl", key)
+    run.save("camera_centers", plot_camera_centers(examples))
+
+
+def _lstm_steps_figure(
+    run: _Run, views: Sequence[int] | None, sequences: int, steps: Sequence[int]
+) -> None:
+    """``lstm_steps``, from the cache ``lstm_steps.csv`` or re-run with the checkpoint."""
+    trained = None
+    if run.checkpoint is not None:
+        from ..model.inference import load_model
+
+        trained = load_model(run.checkpoint).cfg.refine_steps
+    sv = list(views or evenly_spread(sorted({int(r["views"]) for r in run.rows}), 3))
+    key = {
+        "views": sv,
+        "sequences": sequences,
+        "steps": sorted(steps),
+        "seed": run.eval_seed(),
+        "checkpoint": run.checkpoint_sha,
+    }
+    records = None
+    if run.cached("lstm_steps.csv", key):
+        records = read_lstm_steps_csv(run.out / "lstm_steps.csv")
+    elif run.checkpoint is None:
+        run.skipped["lstm_steps"] = "needs --checkpoint (or a cached lstm_steps.csv)"
+    else:
+        records = lstm_steps_records(
+            run.checkpoint,
+            run.data_root(),
+            sv,
+            sequences,
+            steps,
+            seed=run.eval_seed(),
+            progress=run.progress,
+        )
+        write_csv(run.out / "lstm_steps.csv", records)
+        run.remember("lstm_steps.csv", key)
+    if records:
+        run.save("lstm_steps", plot_lstm_steps(records, run.floor_rows, trained))
+
+
+def _angles_figure(run: _Run) -> None:
+    """``angles``, from the poses and ground truth that the records hold."""
+    from ..evaluation.records import RECORDS, latest_records
+
+    path = run.results / RECORDS
+    records = latest_records(path) if path.is_file() else []
+    records = [r for r in records if r["method"] in run.evaluated]
+    posed = [m for m in run.evaluated if any(r["method"] == m and has_poses(r) for r in records)]
+    unposed = [m for m in run.evaluated if m not in posed]
+    if not posed:
+        run.skipped["angles"] = (
+            "no evaluate records with poses and their ground truth in the results folder "
+            "(records from before evaluate stored the ground truth: evaluate into a new --out)"
+        )
+        return
+    table = accuracy_by_angle(records)
+    write_csv(run.out / "angles.csv", table)
+    run.save("angles", plot_accuracy_by_angle(table), run.out / "angles.csv")
+    if unposed:
+        run.skipped["angles (partial)"] = (
+            f"no stored poses for {', '.join(unposed)} (records from before evaluate "
+            "stored the poses and their ground truth; evaluate into a new --out to add them)"
+        )
 
 
 def _needs_checkpoint(method: str) -> bool:
@@ -293,10 +334,10 @@ def _needs_checkpoint(method: str) -> bool:
         return False
 
 
-def _spread(values: list[int], n: int) -> list[int]:
+def evenly_spread(values: list[int], n: int) -> list[int]:
     """At most ``n`` of ``values``: the first, the last and evenly between.
 
-    >>> _spread([3, 4, 5, 6, 7, 8, 9], 3), _spread([3, 5], 3)
+    >>> evenly_spread([3, 4, 5, 6, 7, 8, 9], 3), evenly_spread([3, 5], 3)
     ([3, 6, 9], [3, 5])
     """
     if len(values) <= n:
@@ -324,4 +365,4 @@ def write_index(
     if skipped:
         lines += ["", "Not made, or made in part:", ""]
         lines += [f"- {k}: {v}" for k, v in skipped.items()]
-    _atomic_write_text(out / "README.md", "\n".join(lines) + "\n")
+    atomic_write_text(out / "README.md", "\n".join(lines) + "\n")

@@ -36,34 +36,22 @@ from .config import (
     widest_window,
     window_label,
 )
-from .loop import (
-    NonFiniteLossError,
-    append_csv,
-    atomic_torch_save,
-    atomic_write_text,
-    to_model_batch,
-    train,
-)
-from .monitor import evaluate_model, heldout_dataset, plot_learning_curve
+from .loop import NonFiniteLossError, train
+from .monitor import evaluate_model, plot_learning_curve
 
 __all__ = [
     "RUN_PRESETS",
     "RUN_VERSION",
     "NonFiniteLossError",
     "RunConfig",
-    "append_csv",
-    "atomic_torch_save",
-    "atomic_write_text",
     "config_from_args",
     "configure_parser",
     "evaluate_model",
     "frame_window_at",
     "get_run_preset",
-    "heldout_dataset",
     "main",
     "parse_curriculum",
     "plot_learning_curve",
-    "to_model_batch",
     "train",
     "widest_window",
     "window_label",

@@ -3,7 +3,6 @@ atomic resumable checkpoints, the NaN guard, and DDP."""
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import random
@@ -11,31 +10,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..data.files import atomic_write_text
+from ..files import append_csv, atomic_torch_save, atomic_write_text
 from .config import RunConfig, frame_window_at, widest_window, window_label
-from .monitor import evaluate_model, plot_learning_curve, to_model_batch
+from .monitor import evaluate_model, plot_learning_curve
 
 # ----------------------------------------------------------------------------- helpers
-
-
-def atomic_torch_save(obj: Any, path: Path) -> None:
-    """``torch.save`` to a temporary file in the same folder, then ``os.replace``."""
-    import torch
-
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def append_csv(path: Path, row: dict[str, Any]) -> None:
-    """Append ``row`` to a CSV (header written with the first row)."""
-    new = not Path(path).exists()
-    with open(path, "a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(row))
-        if new:
-            w.writeheader()
-        w.writerow(row)
 
 
 def _rng_state() -> dict[str, Any]:
@@ -107,7 +86,7 @@ def train(
     import torch.distributed as dist
     from tqdm import tqdm
 
-    from ..data.dataset import CO3DDataset, OnTheFlyDataset, collate
+    from ..data.dataset import CO3DDataset, OnTheFlyDataset, collate, to_model_batch
     from ..model import SparsePose
     from ..model.config import CHECKPOINT_VERSION, SparsePoseConfig, get_preset
     from ..model.inference import save_model

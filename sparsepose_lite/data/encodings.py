@@ -1,11 +1,11 @@
-"""Files: atomic, reproducible writes, and CO3D's image, mask and depth encodings.
+"""CO3D's file encodings: gzip JSON (``.jgz``), RGB images, masks and depth maps.
 
-* Every write goes to a temporary file in the target folder, then ``os.replace``: a reader
-  sees the old file or the new one, never half of one.
-* The same object always gives the same bytes: JSON keys sorted, gzip ``mtime = 0``, PNG
-  (which carries no timestamp).
-* CO3D's encodings: RGB as JPEG or PNG; masks as uint8 PNG of ``P(foreground) * 255``; depth as
-  a 16-bit PNG whose uint16 values are the bits of float16 ``depth / scale_adjustment``.
+* RGB as JPEG or PNG; masks as uint8 PNG of ``P(foreground) * 255``; depth as a 16-bit PNG
+  whose uint16 values are the bits of float16 ``depth / scale_adjustment``; annotations as
+  gzip-compressed JSON.
+* The same object always gives the same bytes: gzip ``mtime = 0`` over
+  :func:`sparsepose_lite.files.dumps_json` (sorted keys), PNG (which carries no timestamp).
+  Files are written atomically (:func:`sparsepose_lite.files.atomic_write_bytes`).
 * Readers raise ``FileNotFoundError`` / ``ValueError`` naming the file and the annotation
   field it came from, never a bare PIL error.
 """
@@ -16,42 +16,14 @@ import gzip
 import io
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-# ----------------------------------------------------------------------------- atomic files
+from ..files import atomic_write_bytes, dumps_json
 
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temp file in the same folder, then ``os.replace``).
-
-    The file gets mode 0644 (``mkstemp``'s temp files are 0600), like a file written directly.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """:func:`atomic_write_bytes` of ``text`` in UTF-8 (no newline translation)."""
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def dumps_json(obj: Any) -> bytes:
-    """JSON bytes with sorted keys, so the same object always gives the same bytes."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":")).encode("utf8")
+# ----------------------------------------------------------------------------- .jgz
 
 
 def gzip_bytes(data: bytes) -> bytes:
@@ -67,11 +39,6 @@ def write_jgz(path: str | os.PathLike, obj: Any) -> None:
     atomic_write_bytes(path, gzip_bytes(dumps_json(obj)))
 
 
-def write_json(path: str | os.PathLike, obj: Any) -> None:
-    """Write ``obj`` as JSON, atomically and reproducibly."""
-    atomic_write_bytes(path, dumps_json(obj))
-
-
 def read_jgz(path: str | os.PathLike) -> Any:
     """Read a gzip JSON file, with an error naming the file when it is missing or corrupt."""
     path = Path(path)
@@ -82,17 +49,6 @@ def read_jgz(path: str | os.PathLike) -> Any:
             return json.load(f)
     except (OSError, EOFError, ValueError) as err:  # BadGzipFile is an OSError
         raise ValueError(f"{path}: not a readable gzip JSON file ({err})") from None
-
-
-def read_json(path: str | os.PathLike) -> Any:
-    """Read a JSON file, with an error naming the file when it is missing or corrupt."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: file not found")
-    try:
-        return json.loads(path.read_text(encoding="utf8"))
-    except (OSError, ValueError) as err:
-        raise ValueError(f"{path}: not a readable JSON file ({err})") from None
 
 
 # ----------------------------------------------------------------------------- encodings

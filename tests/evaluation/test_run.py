@@ -1,3 +1,6 @@
+"""``sparsepose-lite evaluate``: the run, its records and reports, resuming, the frames each
+method is given, the checkpoint of the learned methods, and the command line."""
+
 import csv
 import json
 
@@ -5,8 +8,11 @@ import pytest
 import torch
 
 from sparsepose_lite import cli
-from sparsepose_lite import evaluate as ev
+from sparsepose_lite import evaluation as ev
 from sparsepose_lite.baselines import PoseMethod, PoseResult, base, register_method
+from sparsepose_lite.files import read_jsonl, sha256_file
+
+from ..generated import tiny_root
 
 
 def _world_available() -> bool:
@@ -27,22 +33,7 @@ CALLS: list[dict] = []
 
 @pytest.fixture(scope="module")
 def root(tmp_path_factory):
-    from sparsepose_lite.data.generate import generate
-    from sparsepose_lite.world import TEST_CATEGORIES
-
-    r = tmp_path_factory.mktemp("evalroot")
-    generate(
-        r,
-        "test",
-        sequences_per_category=2,
-        frames=12,
-        image_size=32,
-        seed=0,
-        categories=list(TEST_CATEGORIES[:2]),
-        workers=1,
-        progress=False,
-    )
-    return r
+    return tiny_root(tmp_path_factory.mktemp("evalroot"), sequences_per_category=2)
 
 
 @pytest.fixture
@@ -91,27 +82,41 @@ def test_writes_the_csv_summary_and_tables(root, tmp_path):
     md = (out / "metrics.md").read_text()
     assert "| identity |" in md and "C=4" in md
     # every method saw the same frames of each sequence, in the same shuffled order
-    recs = ev.read_records(out / ev.RECORDS)
+    recs = read_jsonl(out / ev.RECORDS)
     frames = {}
     for r in recs:
         frames.setdefault((r["views"], r["sequence"]), set()).add(tuple(r["frame_numbers"]))
     assert all(len(v) == 1 for v in frames.values()) and len(recs) == 16
-    # each record holds the poses it was scored on: scoring them again gives its metrics
+
+
+def test_records_hold_the_poses_and_the_datasets_ground_truth(root, tmp_path):
     from sparsepose_lite.data import CO3DDataset
     from sparsepose_lite.metrics import camera_metrics
 
+    out = tmp_path / "eval"
+    ev.evaluate(root, ["identity", "random"], [3, 4], 2, out, progress=False)
+    recs = read_jsonl(out / ev.RECORDS)
+    assert len(recs) == 16
+    datasets = {}
     for r in recs:
-        ds = CO3DDataset(root, [r["category"]], num_views=r["views"], mode="eval", seed=0)
+        if r["views"] not in datasets:
+            datasets[r["views"]] = CO3DDataset(root, num_views=r["views"], mode="eval", seed=0)
+        ds = datasets[r["views"]]
         gt = next(ds[i] for i, q in enumerate(ds.sequences) if q.sequence_name == r["sequence"])
         assert gt["frame_numbers"].tolist() == r["frame_numbers"]
-        m = camera_metrics(
-            torch.tensor(r["R"]),
-            torch.tensor(r["t"]),
-            gt["R"],
-            gt["t"],
-            torch.tensor(r["cameras_registered"]),
-        )
-        assert all(m[k] == pytest.approx(r[k], abs=1e-6) for k in ("rra@15", "rra@30", "cc@0.2"))
+        # the ground truth beside the prediction: the dataset's, in the order of frame_numbers
+        R_gt, t_gt = torch.tensor(r["R_gt"], dtype=torch.float64), torch.tensor(r["t_gt"])
+        assert R_gt.shape == (r["views"], 3, 3) and t_gt.shape == (r["views"], 3)
+        assert torch.allclose(R_gt, gt["R"].double(), atol=1e-6)
+        assert torch.allclose(t_gt.double(), gt["t"].double(), atol=1e-6)
+        assert not torch.allclose(R_gt[0], R_gt[1], atol=1e-3)  # a test that can fail
+        # the poses it was scored on: scoring them again, against either, gives its metrics
+        pred = [torch.tensor(r[k]) for k in ("R", "t", "cameras_registered")]
+        for truth in ((gt["R"], gt["t"]), (R_gt, t_gt)):
+            m = camera_metrics(pred[0], pred[1], *truth, pred[2])
+            assert all(
+                m[k] == pytest.approx(r[k], abs=1e-6) for k in ("rra@15", "rra@30", "cc@0.2")
+            )
 
 
 def test_an_interrupted_run_resumes_without_recomputing(root, tmp_path, probe):
@@ -126,7 +131,7 @@ def test_an_interrupted_run_resumes_without_recomputing(root, tmp_path, probe):
     path.write_text("".join(lines[:3]) + lines[3][:25])
     ev.evaluate(root, [probe], [3], 2, out, progress=False)
     assert len(CALLS) == 5  # only the lost one
-    assert len(ev.read_records(path)) == 4 and path.read_text().endswith("\n")
+    assert len(read_jsonl(path)) == 4 and path.read_text().endswith("\n")
     assert {r["sequences"] for r in _rows(out)} == {"2"}
 
 
@@ -135,7 +140,7 @@ def test_full_frames_are_rerendered_at_the_methods_size(root, tmp_path, probe):
 
     ev.evaluate(root, [probe], [3], 1, tmp_path / "eval", progress=False)
     assert {c["shape"] for c in CALLS} == {(3, 3, 48, 48)}
-    rec = ev.read_records(tmp_path / "eval" / ev.RECORDS)[0]
+    rec = read_jsonl(tmp_path / "eval" / ev.RECORDS)[0]
     seq = [s for s in load_category(root, rec["category"]) if s.sequence_name == rec["sequence"]][0]
     K32 = seq.K[0]  # stored at 32 px: the same field of view at 48 px scales f by 1.5
     K48 = CALLS[[c["name"].startswith(rec["category"] + "/") for c in CALLS].index(True)]["K"][0]
@@ -166,8 +171,52 @@ def test_full_frames_are_read_from_disk_when_large_enough_or_not_renderable(root
 def test_other_settings_in_the_same_folder_are_refused(root, tmp_path):
     out = tmp_path / "eval"
     ev.evaluate(root, ["identity"], [3], 1, out, progress=False)
-    with pytest.raises(ValueError, match="other settings"):
+    with pytest.raises(ValueError, match=r"other settings \(old -> new: seed: 0 -> 1\)"):
         ev.evaluate(root, ["identity"], [3], 1, out, seed=1, progress=False)
+
+
+def test_learned_methods_default_to_the_shipped_checkpoint(root, tmp_path, capsys):
+    from sparsepose_lite.model import shipped_checkpoint
+
+    shipped = shipped_checkpoint()
+    out = tmp_path / "eval"
+    rc = cli.main(
+        ["evaluate", "--data", str(root), "--methods", "sparsepose,identity", "--views", "3"]
+        + ["--sequences", "1", "--out", str(out), "--quiet"]
+    )
+    printed = capsys.readouterr().out
+    assert rc == 0 and f"the shipped checkpoint `{shipped}`" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["checkpoint"] == {
+        "path": str(shipped),
+        "sha256": sha256_file(shipped),
+        "shipped": True,
+    }
+    assert "the shipped checkpoint" in (out / "metrics.md").read_text()
+    recs = read_jsonl(out / ev.RECORDS)
+    assert {r["checkpoint"] for r in recs if r["method"] == "sparsepose"} == {sha256_file(shipped)}
+    assert all("checkpoint" not in r for r in recs if r["method"] == "identity")
+    # the same records from the same weights named explicitly: nothing is run again
+    before = (out / ev.RECORDS).read_text()
+    again = ev.evaluate(root, ["sparsepose", "identity"], [3], 1, out, shipped, progress=False)
+    assert (out / ev.RECORDS).read_text() == before and again["checkpoint"]["shipped"] is False
+    # no learned method: no checkpoint is read or named
+    assert ev.evaluate(root, ["identity"], [3], 1, out, progress=False)["checkpoint"] is None
+
+
+def test_a_root_of_training_categories_is_not_called_held_out(tmp_path, capsys):
+    from sparsepose_lite.world import TRAIN_CATEGORIES
+
+    train_root = tiny_root(tmp_path / "train", split="train", n_categories=1)
+    out = tmp_path / "eval"
+    args = ["--data", str(train_root), "--methods", "identity", "--views", "3", "--sequences", "1"]
+    assert cli.main(["evaluate", *args, "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    want = f"1 category: {TRAIN_CATEGORIES[0]}; the synthetic world's training categories"
+    assert summary["holds"].startswith(want) and want in printed
+    for text in (printed, (out / "metrics.md").read_text()):
+        assert "test" not in text.replace(str(tmp_path), "") and "held-out categories" not in text
 
 
 def test_command_line(root, tmp_path, capsys):
@@ -197,13 +246,15 @@ def test_command_line(root, tmp_path, capsys):
             str(root),
             "--methods",
             "sparsepose",
+            "--checkpoint",
+            str(tmp_path / "nope.pt"),
             "--out",
             str(tmp_path / "x"),
             "--quiet",
         ]
     )
-    err = capsys.readouterr().err
-    assert rc == 2 and ("--checkpoint" in err or "sparsepose" in err)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "checkpoint not found" in err[0] and "nope.pt" in err[0]
     rc = cli.main(
         ["evaluate", "--data", str(root), "--views", "1-3", "--out", str(tmp_path / "y"), "--quiet"]
     )

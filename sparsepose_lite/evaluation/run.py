@@ -1,0 +1,253 @@
+"""The run of ``sparsepose-lite evaluate``: :func:`evaluate` (protocol and outputs:
+:mod:`sparsepose_lite.evaluation`).
+
+A run validates its inputs before any work, stores its settings in ``evaluate.json`` (a rerun
+with other settings is refused), skips the records it finds (an interrupted run resumes; a
+learned method's records only if made with the same checkpoint), runs the rest one (method,
+C, sequence) after the other, appending each record as it finishes, and writes the reports.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .problems import EvaluationCase, EvaluationProblems
+from .records import RECORDS, record_key, scored_record
+
+#: The settings file of an ``evaluate`` output folder (what a resumed run must match).
+CONFIG = "evaluate.json"
+PROTOCOL_VERSION = 1
+
+
+def resolve_checkpoint(methods: Sequence[str], checkpoint: str | os.PathLike | None) -> dict | None:
+    """The checkpoint the learned ``methods`` use: ``checkpoint``, or the shipped one.
+
+    Returns:
+        ``None`` when no method needs one; else ``{"path", "sha256", "shipped"}``.
+
+    Raises:
+        FileNotFoundError: ``checkpoint`` (or the shipped checkpoint) is missing.
+    """
+    from ..baselines import method_info
+    from ..files import sha256_file
+
+    if not any(method_info(m).needs_checkpoint for m in methods):
+        return None
+    if checkpoint is None:
+        from ..model.inference import shipped_checkpoint
+
+        path, shipped = shipped_checkpoint(), True
+    else:
+        path, shipped = Path(checkpoint), False
+        if not path.is_file():
+            raise FileNotFoundError(f"checkpoint not found: {checkpoint}")
+    return {"path": str(path), "sha256": sha256_file(path), "shipped": shipped}
+
+
+def root_categories(root: Path, categories: Sequence[str] | None) -> list[str]:
+    """``categories`` (default: all of the root's), each checked to be in the root."""
+    from ..data import co3d
+
+    available = co3d.list_categories(root)
+    cats = list(categories) if categories else available
+    missing = [c for c in cats if c not in available]
+    if missing:
+        raise FileNotFoundError(f"{root}: no categories {missing} (found: {available})")
+    if not cats:
+        raise FileNotFoundError(f"{root}: no category folder with a {co3d.FRAME_ANNOTATIONS}")
+    return cats
+
+
+def describe_categories(categories: Sequence[str]) -> str:
+    """What a root's categories are, for the reports: their names and, for the synthetic
+    world's, whether they are its held-out ones.
+
+    >>> describe_categories(["apple", "donut"])  # CO3D's
+    '2 categories: apple, donut'
+    >>> describe_categories(["mug"])
+    "1 category: mug; the synthetic world's training categories, not held out"
+    """
+    from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
+
+    n = len(categories)
+    text = f"{n} categor{'y' if n == 1 else 'ies'}: {', '.join(categories)}"
+    if all(c in TEST_CATEGORIES for c in categories):
+        return text + "; the synthetic world's held-out categories"
+    if all(c in TRAIN_CATEGORIES for c in categories):
+        return text + "; the synthetic world's training categories, not held out"
+    if all(c in TEST_CATEGORIES or c in TRAIN_CATEGORIES for c in categories):
+        return text + "; training and held-out categories of the synthetic world"
+    return text
+
+
+def plan_tasks(
+    problems: EvaluationProblems,
+    methods: Sequence[str],
+    views: Sequence[int],
+    sequences: int,
+    done: dict[tuple, dict],
+    checkpoint_sha: str | None,
+) -> tuple[list[tuple], list[tuple[EvaluationCase, str]]]:
+    """The records the evaluation consists of, and those still to make.
+
+    Returns:
+        ``(selected, tasks)``: the record keys (:func:`~.records.record_key`) in order, and the
+        ``(case, method)`` pairs whose record is missing from ``done`` (or, for a learned
+        method, was made with another checkpoint).
+    """
+    from ..baselines import method_info
+
+    selected, tasks = [], []
+    for C in views:
+        cases = problems.cases(C, sequences)
+        for case in cases:
+            for name in methods:
+                key = (name, C, case.category, case.sequence_name)
+                selected.append(key)
+                fresh = key in done and (
+                    not method_info(name).needs_checkpoint
+                    or done[key].get("checkpoint") == checkpoint_sha
+                )
+                if not fresh:
+                    tasks.append((case, name))
+        counts = Counter(case.category for case in cases)
+        short = [c for c in problems.categories if counts[c] < sequences]
+        if short:
+            warnings.warn(
+                f"C = {C}: fewer than {sequences} usable sequences in {short}", stacklevel=3
+            )
+    return selected, tasks
+
+
+def run_task(
+    problems: EvaluationProblems,
+    case: EvaluationCase,
+    name: str,
+    method: Any,
+    checkpoint_sha: str | None,
+    log=print,
+) -> dict[str, Any]:
+    """Run ``method`` (registered as ``name``) on ``case``; return its record
+    (:mod:`~.records`). A method that raises scores the case as all-unregistered, the error
+    logged and recorded, so that one failure never ends a long run."""
+    import torch
+
+    from ..baselines import method_info
+
+    problem = problems.problem(case, method)
+    sample = problems.sample(case)
+    head = {
+        "method": name,
+        "views": case.views,
+        "category": case.category,
+        "sequence": case.sequence_name,
+        "frame_numbers": sample["frame_numbers"].tolist(),
+        "image_size": list(problem.images.shape[-2:]),
+    }
+    C = case.views
+    started = time.perf_counter()
+    try:
+        result = method(problem)
+        R, t, reg, info, seconds = (
+            result.R,
+            result.t,
+            result.registered,
+            result.info,
+            result.seconds,
+        )
+    except Exception as err:  # noqa: BLE001 -- one failure must not end a long run
+        log(f"evaluate: {name} failed on {problem.name}: {type(err).__name__}: {err}")
+        R, t = torch.eye(3).expand(C, 3, 3), torch.zeros(C, 3)
+        reg, info = torch.zeros(C, dtype=torch.bool), {}
+        seconds = time.perf_counter() - started
+        head["error"] = f"{type(err).__name__}: {err}"
+    record = scored_record(head, R, t, reg, sample)
+    record.update(seconds=float(seconds), info=info)
+    if method_info(name).needs_checkpoint:
+        record["checkpoint"] = checkpoint_sha
+    return record
+
+
+def evaluate(
+    data: str | os.PathLike,
+    methods: list[str],
+    views: list[int],
+    sequences: int,
+    out: str | os.PathLike,
+    checkpoint: str | os.PathLike | None = None,
+    categories: list[str] | None = None,
+    seed: int = 0,
+    method_options: dict[str, dict] | None = None,
+    progress: bool = True,
+) -> dict:
+    """Run the protocol of :mod:`sparsepose_lite.evaluation`; return the summary (also written
+    to ``out``).
+
+    Args:
+        data: a CO3D-format root.
+        methods: registry names (:func:`sparsepose_lite.baselines.get_method`).
+        views: the numbers of views C.
+        sequences: N, sequences per category.
+        out: output folder (created; an existing one is resumed).
+        checkpoint: weights for the methods that need them (default: the shipped checkpoint,
+            :func:`sparsepose_lite.model.shipped_checkpoint`).
+        categories: a subset of the root's categories.
+        seed: the evaluation seed (view choice and order, methods' randomness).
+        method_options: extra keyword arguments per method name.
+        progress: show a tqdm bar.
+
+    Returns:
+        ``summary.json``'s content: ``config``, ``methods``, ``views``, ``holds`` (what the
+        root's evaluated categories are), ``checkpoint`` and ``results``.
+    """
+    from tqdm import tqdm
+
+    from ..baselines import get_method, method_info
+    from ..files import append_jsonl, check_resume_manifest, read_jsonl
+    from .reports import write_reports
+
+    root, out = Path(data), Path(out)
+    if sequences < 1:
+        raise ValueError(f"--sequences must be at least 1, got {sequences}")
+    for m in methods:
+        method_info(m)  # unknown names fail before any work
+    ckpt = resolve_checkpoint(methods, checkpoint)
+    ckpt_sha = ckpt["sha256"] if ckpt else None
+    cats = root_categories(root, categories)
+
+    out.mkdir(parents=True, exist_ok=True)
+    config = {"protocol_version": PROTOCOL_VERSION, "data": str(root.resolve()), "seed": int(seed)}
+    check_resume_manifest(out / CONFIG, config, "an evaluation", indent=1)
+    done = {record_key(r): r for r in read_jsonl(out / RECORDS)}
+    options = method_options or {}
+    weights = ckpt["path"] if ckpt else None
+    models = {m: get_method(m, checkpoint=weights, **options.get(m, {})) for m in methods}
+    problems = EvaluationProblems(root, cats, seed)
+    selected, tasks = plan_tasks(problems, methods, views, sequences, done, ckpt_sha)
+    with tqdm(
+        total=len(selected),
+        initial=len(selected) - len(tasks),
+        unit="seq",
+        desc="evaluate",
+        disable=not progress,
+        dynamic_ncols=True,
+    ) as bar:
+        for case, name in tasks:
+            record = run_task(problems, case, name, models[name], ckpt_sha, log=bar.write)
+            append_jsonl(out / RECORDS, record)
+            done[record_key(record)] = record
+            bar.update(1)
+    summary = {
+        "config": config,
+        "methods": list(methods),
+        "views": list(views),
+        "holds": describe_categories(cats),
+        "checkpoint": ckpt,
+    }
+    return write_reports([done[k] for k in selected if k in done], out, summary)

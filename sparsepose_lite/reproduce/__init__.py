@@ -1,0 +1,73 @@
+"""``sparsepose-lite reproduce``: the paper's comparisons, figures and a report, in one command.
+
+Example::
+
+    sparsepose-lite reproduce --quick            # about 10 minutes on 2 CPU cores
+    sparsepose-lite reproduce --full             # the whole protocol and the ablations
+
+Steps (each resumes where an interrupted run stopped):
+
+1. **Test set.** If ``--data`` (default ``data/generated/test``, git-ignored) lacks the
+   sequences the plan needs, they are generated there (``sparsepose-lite generate --split
+   test``: held-out categories, 100-frame orbits at 128 px, seed 0; an existing root keeps its
+   own settings and is only completed).
+2. **Evaluation** (``sparsepose-lite evaluate``) of the checkpoint (``sparsepose`` and its
+   initial estimate ``init``) and the baselines (``identity``, ``random``, ``opencv``, and
+   ``colmap`` when pycolmap is installed) into ``OUT/eval``.
+3. **Ablations** (``--full`` only): :func:`sparsepose_lite.train.train` once per switch of
+   :data:`sparsepose_lite.figures.ABLATIONS` with the *same budget*: the run config the
+   checkpoint was trained with (its ``run_config``; the ``quick`` preset if it has none) --
+   the same steps, batch size, learning rate, curriculum and data -- with only the ablation's
+   model switch changed (``--ablation-steps`` overrides the steps of all of them alike).
+   Every run starts from scratch (a checkpoint fine-tuned from an earlier stage, ``init_from``,
+   gives its budget but not its starting weights, which no ablation could share), and the
+   ``full`` model is the paper's, with the adaptive robust kernel (``robust_scale_init="auto"``)
+   even where the checkpoint trained without it, so that ablation (6) differs from it.
+   Each is evaluated like the checkpoint (method ``sparsepose``) into ``OUT/ablations/NAME``.
+4. **Figures** (``sparsepose-lite figures``) into ``OUT/figures``.
+5. **Report**: ``OUT/REPORT.md`` with the plan, the command, the machine, the tables, the
+   figures, the targets checked, and the time of each step.
+
+The quick plan: every held-out category, 1 sequence each, C in {3, 5, 7, 9}; the camera-centre
+figure on 2 sequences at C = 3 and 9; the LSTM-steps curve on C = 3, 6, 9. The full plan: 13
+sequences per category (8 categories: 104 sequences per C, at least 100), C = 3..9, and
+the seven ablation runs: hours on 2 CPU cores (measured: the quick plan took about 4 minutes
+with the CPU shared; COLMAP and OpenCV take about 5 s per 9-view sequence there).
+
+The package: :mod:`~.plan` (:class:`Plan`, :func:`make_plan`), :mod:`~.run` (the steps,
+:func:`reproduce`), :mod:`~.report` (``REPORT.md``) and :mod:`~.cli`.
+"""
+
+from .cli import configure_parser, main
+from .plan import (
+    DEFAULT_CHECKPOINT,
+    DEFAULT_DATA,
+    DEFAULT_OUT,
+    GENERATE_SETTINGS,
+    Plan,
+    check_checkpoint,
+    default_methods,
+    make_plan,
+)
+from .report import check_targets, machine_info, write_report
+from .run import base_run_config, ensure_test_set, reproduce, run_ablations
+
+__all__ = [
+    "DEFAULT_CHECKPOINT",
+    "DEFAULT_DATA",
+    "DEFAULT_OUT",
+    "GENERATE_SETTINGS",
+    "Plan",
+    "base_run_config",
+    "check_checkpoint",
+    "check_targets",
+    "configure_parser",
+    "default_methods",
+    "ensure_test_set",
+    "machine_info",
+    "main",
+    "make_plan",
+    "reproduce",
+    "run_ablations",
+    "write_report",
+]

@@ -1,0 +1,150 @@
+"""What one ``reproduce`` run does: :class:`Plan`, the quick and full plans (:func:`make_plan`)
+and the checkpoint it needs."""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+# = sparsepose_lite.model.inference.SHIPPED_CHECKPOINT (spelled out: no torch import for --help)
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
+DEFAULT_DATA = Path("data/generated/test")
+DEFAULT_OUT = Path("results")
+#: How ``reproduce`` writes a test root that does not exist yet (``generate``'s arguments).
+GENERATE_SETTINGS = {"frames": 100, "image_size": 128, "seed": 0}
+
+
+@dataclass
+class Plan:
+    """What one ``reproduce`` run does (printed before any work, and in the report).
+
+    Attributes:
+        mode: ``"quick"`` or ``"full"``.
+        data: the test root.
+        sequences: sequences per category for the evaluation.
+        views: the numbers of views C.
+        methods: evaluated methods (learned ones need ``checkpoint``).
+        checkpoint: the model weights.
+        categories: a subset of the test categories (``None``: all).
+        generate: ``generate``'s settings for a root that does not exist yet.
+        pose_views, pose_sequences: the camera-centre figure.
+        steps_views, steps_sequences: the LSTM-steps figure (``steps_views`` ``None``: 3 of
+            ``views``, the first, the middle and the last).
+        ablations: train and evaluate the ablations.
+        ablation_steps: steps of every ablation run (``None``: the checkpoint's budget).
+        seed: the evaluation seed.
+    """
+
+    mode: str
+    data: str
+    sequences: int
+    views: list[int]
+    methods: list[str]
+    checkpoint: str
+    categories: list[str] | None = None
+    generate: dict[str, Any] = field(default_factory=lambda: dict(GENERATE_SETTINGS))
+    pose_views: list[int] = field(default_factory=lambda: [3, 9])
+    pose_sequences: int = 2
+    steps_views: list[int] | None = None
+    steps_sequences: int = 1
+    ablations: bool = False
+    ablation_steps: int | None = None
+    seed: int = 0
+
+    def describe(self) -> str:
+        """The plan as markdown bullet points."""
+        cats = ", ".join(self.categories) if self.categories else "all held-out test categories"
+        lines = [
+            f"- mode: **{self.mode}**",
+            f"- test set: `{self.data}` ({cats}); if absent, generated with {self.generate}",
+            f"- evaluation: {self.sequences} sequence(s) per category, C = "
+            f"{', '.join(map(str, self.views))}, seed {self.seed}",
+            f"- methods: {', '.join(self.methods)}",
+            f"- checkpoint: `{self.checkpoint}`",
+            f"- camera-centre figure: {self.pose_sequences} sequence(s) at C = "
+            f"{', '.join(map(str, self.pose_views))}; LSTM-steps figure: "
+            f"{self.steps_sequences} sequence(s) per category at C = "
+            f"{', '.join(map(str, self.steps_views))}",
+            "- ablations: "
+            + (
+                "trained and evaluated (same budget"
+                + (
+                    f", {self.ablation_steps} steps each)"
+                    if self.ablation_steps
+                    else " as the checkpoint's run config)"
+                )
+                if self.ablations
+                else "not run (figure lists them as missing unless "
+                "OUT/ablations holds them; `--full` runs them)"
+            ),
+        ]
+        return "\n".join(lines)
+
+
+def default_methods(learned: bool = True) -> list[str]:
+    """The floors, OpenCV, COLMAP when pycolmap is installed, and the learned methods."""
+    import importlib.util
+
+    methods = ["identity", "random", "opencv"]
+    if importlib.util.find_spec("pycolmap") is not None:
+        methods.append("colmap")
+    if learned:
+        methods += ["init", "sparsepose", "sparsepose-sync"]
+    return methods
+
+
+def make_plan(
+    mode: str = "quick",
+    checkpoint: str | os.PathLike | None = None,
+    data: str | os.PathLike | None = None,
+    **overrides: Any,
+) -> Plan:
+    """The quick or full plan (module docstring), with ``overrides`` of :class:`Plan` fields.
+
+    >>> p = make_plan("full", checkpoint="model.pt", methods=["identity"])
+    >>> p.sequences, p.views, p.ablations
+    (13, [3, 4, 5, 6, 7, 8, 9], True)
+    """
+    if mode not in ("quick", "full"):
+        raise ValueError(f"mode must be 'quick' or 'full', got {mode!r}")
+    from ..figures import evenly_spread
+
+    base = dict(
+        mode=mode,
+        data=str(data if data is not None else DEFAULT_DATA),
+        checkpoint=str(checkpoint if checkpoint is not None else DEFAULT_CHECKPOINT),
+        methods=overrides.pop("methods", None) or default_methods(),
+    )
+    if mode == "quick":
+        base.update(sequences=1, views=[3, 5, 7, 9])
+    else:
+        base.update(
+            sequences=math.ceil(100 / 8),
+            views=list(range(3, 10)),
+            ablations=True,
+            pose_sequences=4,
+            pose_views=[3, 6, 9],
+            steps_sequences=2,
+            steps_views=[3, 5, 7, 9],
+        )
+    plan = replace(Plan(**base), **{k: v for k, v in overrides.items() if v is not None})
+    # the figures' C values are evaluated ones, so that their floors come from the same C
+    views = sorted(plan.views)
+    pose = [c for c in plan.pose_views if c in views] or sorted({views[0], views[-1]})
+    steps = [c for c in plan.steps_views or [] if c in views] or evenly_spread(views, 3)
+    return replace(plan, pose_views=pose, steps_views=steps)
+
+
+def check_checkpoint(path: str | os.PathLike) -> Path:
+    """The checkpoint path, or a ``FileNotFoundError`` that says how to get one."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"checkpoint not found: {path}. The package ships one at {DEFAULT_CHECKPOINT}; "
+            "to make your own, run `sparsepose-lite train --preset quick --out runs/quick` "
+            "(about 10 CPU minutes) and pass `--checkpoint runs/quick/model.pt`"
+        )
+    return path

@@ -1,0 +1,198 @@
+"""The steps of ``reproduce``: the test set, the evaluation, the ablations, the figures, the
+report (:func:`reproduce`; see :mod:`sparsepose_lite.reproduce`)."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any
+
+from ..files import atomic_write_text
+from .plan import DEFAULT_OUT, Plan, check_checkpoint
+
+
+def ensure_test_set(plan: Plan, progress: bool = True) -> dict[str, Any]:
+    """Generate (or complete) the test root so each category has ``plan.sequences`` sequences
+    (and enough for the figures). An existing root keeps its own settings.
+
+    Returns:
+        ``{"generated": sequences written now, "seconds"}``.
+    """
+    from ..data.generate import generate
+    from ..files import read_json
+
+    root = Path(plan.data)
+    settings = dict(plan.generate)
+    manifest = root / "generate_test.json"
+    if manifest.is_file():
+        old = read_json(manifest)
+        settings.update({k: old[k] for k in ("frames", "image_size", "seed") if k in old})
+        if "background" in old:
+            settings["background"] = old["background"]
+    elif root.is_dir() and any(root.iterdir()):
+        # a CO3D root of someone else's (real CO3D, or another tool's): use it as it is
+        return {"generated": 0, "seconds": 0.0, "note": "existing root, not generated here"}
+    need = max(plan.sequences, plan.steps_sequences, 1)
+    summary = generate(
+        root,
+        "test",
+        sequences_per_category=need,
+        categories=plan.categories,
+        workers=min(2, os.cpu_count() or 1),
+        progress=progress,
+        **settings,
+    )
+    return {"generated": summary["written"], "seconds": summary["seconds"], **settings}
+
+
+def base_run_config(checkpoint: str | os.PathLike):
+    """The :class:`~sparsepose_lite.train.RunConfig` the checkpoint was trained with, or the
+    ``quick`` preset (with a note) when the checkpoint does not carry a readable one."""
+    import torch
+
+    from ..train import RunConfig, get_run_preset
+
+    ckpt = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    text = ckpt.get("run_config") if isinstance(ckpt, dict) else None
+    if text:
+        try:
+            return RunConfig.from_dict(json.loads(text)), "the checkpoint's run config"
+        except (ValueError, TypeError) as err:
+            note = f"quick preset (the checkpoint's run config is unreadable: {err})"
+            return get_run_preset("quick"), note
+    return get_run_preset("quick"), "quick preset (the checkpoint carries no run config)"
+
+
+def run_ablations(plan: Plan, out: Path, progress: bool = True) -> dict[str, Any]:
+    """Train (or resume) and evaluate every ablation of :data:`~sparsepose_lite.figures.
+    ABLATIONS` into ``out/ablations/NAME`` (the run itself in ``NAME/run``)."""
+    from ..evaluation import evaluate
+    from ..figures import ABLATIONS
+    from ..train import train
+
+    base, source = base_run_config(plan.checkpoint)
+    weights = base.model_overrides.get("encoder_weights")
+    if weights and not Path(weights).is_file():
+        raise FileNotFoundError(
+            f"the ablations train like the checkpoint, which started from the pretrained encoder "
+            f"{weights}: not found (run `sparsepose-lite pretrain-encoder`, or skip the ablations "
+            "with --no-ablations)"
+        )
+    if plan.ablation_steps:
+        base = replace(
+            base,
+            steps=int(plan.ablation_steps),
+            lr_decay_step=min(base.lr_decay_step, int(plan.ablation_steps)),
+        )
+    info: dict[str, Any] = {
+        "budget": {
+            "source": source,
+            "steps": base.steps,
+            "batch_size": base.batch_size,
+            "lr": base.lr,
+            "curriculum": base.curriculum,
+            "data": base.data,
+        },
+        "runs": {},
+    }
+    if base.init_from:
+        info["budget"]["init_from dropped"] = base.init_from
+        base = replace(base, init_from=None)
+    paper_loss = {"robust_loss": True, "robust_scale_init": "auto"}
+    for name, (label, switch) in ABLATIONS.items():
+        cfg = replace(base, model_overrides={**base.model_overrides, **paper_loss, **switch})
+        run_dir = out / "ablations" / name / "run"
+        t0 = time.perf_counter()
+        print(f"reproduce: ablation {label}: training {cfg.steps} steps in {run_dir}")
+        train(cfg, run_dir, resume=(run_dir / "checkpoint.pt").is_file(), progress=progress)
+        evaluate(
+            plan.data,
+            ["sparsepose"],
+            plan.views,
+            plan.sequences,
+            out / "ablations" / name,
+            checkpoint=str(run_dir / "model.pt"),
+            categories=plan.categories,
+            seed=plan.seed,
+            progress=progress,
+        )
+        info["runs"][name] = {"label": label, "switch": switch, "seconds": time.perf_counter() - t0}
+    return info
+
+
+def reproduce(
+    plan: Plan,
+    out: str | os.PathLike = DEFAULT_OUT,
+    command: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the plan (:mod:`sparsepose_lite.reproduce`) into ``out``; return the report path and
+    the times.
+
+    Raises:
+        FileNotFoundError: the checkpoint is missing (the message says how to get one).
+    """
+    from ..baselines import method_info
+    from ..evaluation import evaluate
+    from ..figures import make_figures
+    from .report import machine_info, write_report
+
+    out = Path(out)
+    if any(method_info(m).needs_checkpoint for m in plan.methods) or plan.ablations:
+        check_checkpoint(plan.checkpoint)
+    command = command or "reproduce " + plan.mode
+    print(f"reproduce: plan\n{plan.describe()}", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    stages: dict[str, float] = {}
+    t_all = time.perf_counter()
+
+    t0 = time.perf_counter()
+    generated = ensure_test_set(plan, progress=progress)
+    stages["test set"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    evaluate(
+        plan.data,
+        plan.methods,
+        plan.views,
+        plan.sequences,
+        out / "eval",
+        checkpoint=plan.checkpoint,
+        categories=plan.categories,
+        seed=plan.seed,
+        progress=progress,
+    )
+    stages["evaluate"] = time.perf_counter() - t0
+
+    ablations = None
+    if plan.ablations:
+        t0 = time.perf_counter()
+        ablations = run_ablations(plan, out, progress=progress)
+        stages["ablations"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    learned = [m for m in plan.methods if method_info(m).needs_checkpoint]
+    pose_methods = [m for m in plan.methods if m != "random"]
+    figs = make_figures(
+        out / "eval",
+        out / "figures",
+        checkpoint=plan.checkpoint if learned else None,
+        data=plan.data,
+        ablations=out / "ablations",
+        pose_methods=pose_methods,
+        pose_views=plan.pose_views,
+        pose_sequences=plan.pose_sequences,
+        steps_views=plan.steps_views,
+        steps_sequences=plan.steps_sequences,
+        progress=progress,
+    )
+    stages["figures"] = time.perf_counter() - t0
+    stages["total"] = time.perf_counter() - t_all
+    report = write_report(out, plan, command, machine_info(), stages, figs, ablations, generated)
+    # not key-sorted: the stages keep their order
+    record = {"plan": asdict(plan), "stages": stages, "command": command}
+    atomic_write_text(out / "reproduce.json", json.dumps(record, indent=1) + "\n")
+    return {"report": report, "stages": stages, "figures": figs}
