@@ -523,9 +523,10 @@ assert torch.allclose(K_b, K3) and torch.allclose(R_b, R3) and torch.allclose(t_
 #
 # * OpenCV: `u ~ K (R x + t)`.
 # * PyTorch3D: `X_cam = X @ R + T`, NDC `x_ndc = f X/Z + p` (+X left, +Y up); for
-#   `ndc_isotropic` pixels are `u = W/2 - s x_ndc`, `v = H/2 - s y_ndc`, `s` = half the
-#   shorter side (the mapping of PyTorch3D's own `opencv_from_cameras_projection`, which
-#   CO3D's tools use).
+#   `ndc_isotropic` the image's outer edges are at NDC ±1 along the shorter side, so NDC 0 is
+#   the image centre and pixels are `u = (W-1)/2 - s x_ndc`, `v = (H-1)/2 - s y_ndc`, `s` =
+#   half the shorter side. (PyTorch3D's own `opencv_from_cameras_projection` writes `W/2`:
+#   its pixel coordinates start at the image's corner, half a pixel from OpenCV's centres.)
 # * OpenGL: `x_gl = c2w^{-1} x`, the camera looks along -z: `u = fx x_gl / (-z_gl) + cx`,
 #   `v = -fy y_gl / (-z_gl) + cy`.
 
@@ -536,7 +537,7 @@ uv_cv, depth = project(pts, K3, R3, t3)
 X_cam = pts[None] @ R_p3d + T_p3d[:, None, :]
 ndc = focal_ndc[:, None, :] * X_cam[..., :2] / X_cam[..., 2:] + pp_ndc[:, None, :]
 s_ndc = min(H, W) / 2
-uv_p3d = torch.stack([W / 2 - s_ndc * ndc[..., 0], H / 2 - s_ndc * ndc[..., 1]], -1)
+uv_p3d = torch.stack([(W - 1) / 2 - s_ndc * ndc[..., 0], (H - 1) / 2 - s_ndc * ndc[..., 1]], -1)
 
 x_gl = (
     torch.linalg.inv(c2w_gl)[:, None] @ torch.cat([pts, torch.ones(3, 1)], -1)[None, ..., None]

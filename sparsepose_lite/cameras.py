@@ -1,25 +1,17 @@
-"""Cameras: centres, relative poses, principal rays, the canonical frame, projection, conversions.
+"""Cameras: centres, relative poses, principal rays, the canonical frame, projection, intrinsics.
 
-Conventions (``../DESIGN.md``):
+Conventions (``docs/conventions.md``, sections "Cameras", "Pixel grid", "Canonical frame"):
 
 * OpenCV, **world-to-camera**, column vectors: ``x_cam = R @ x_world + t``; pixel
   ``u ~ K @ x_cam``; camera axes +x right, +y down, +z forward; camera centre ``c = -R^T t``.
-* Pixel coordinates follow OpenCV: the centre of the top-left pixel is ``(0, 0)``.
+* Pixel coordinates follow OpenCV: the centre of the top-left pixel is ``(0, 0)``, so the centre
+  of a ``W x H`` image is ``((W - 1) / 2, (H - 1) / 2)``.
 * The canonical frame of C cameras: camera 0 at ``R = I, t = 0``, scaled so that camera 0 is at
   distance 1 from the least-squares intersection of all principal (optical) axes
   (:func:`canonicalize`).
 
-Other conventions, converted here and nowhere else:
-
-==========================  ===================================================================
-PyTorch3D / CO3D            row vectors ``X_cam = X_world @ R + T``; camera +X left, +Y up, +Z
-                            forward; focal length and principal point in NDC, either
-                            ``ndc_isotropic`` (the shorter image side spans [-1, 1]) or
-                            ``ndc_norm_image_bounds`` (each side spans [-1, 1]).
-COLMAP                      world-to-camera ``qvec (w, x, y, z)``, ``tvec``, OpenCV axes; pixel
-                            centre of the top-left pixel at ``(0.5, 0.5)``.
-OpenGL / NeRF (nerfstudio)  camera-to-world 4x4; camera +x right, +y up, +z backward.
-==========================  ===================================================================
+The conversions to other conventions (PyTorch3D / CO3D, COLMAP, OpenGL / NeRF) live in
+:mod:`sparsepose_lite.camera_conversions`; their names are importable from here too.
 
 Shapes: ``C`` cameras, ``P`` points; every function is batched over leading dimensions.
 """
@@ -29,7 +21,16 @@ from __future__ import annotations
 import torch
 
 from ._checks import as_tensor, check_finite, check_same_leading, check_shape
-from .rotations import matrix_to_quaternion, quaternion_to_matrix
+
+# The conversions, defined in camera_conversions (which imports this module), importable here.
+_CONVERSIONS = (
+    "opencv_from_pytorch3d",
+    "pytorch3d_from_opencv",
+    "colmap_from_opencv",
+    "opencv_from_colmap",
+    "opengl_c2w_from_opencv",
+    "opencv_from_opengl_c2w",
+)
 
 __all__ = [
     "camera_centers",
@@ -45,17 +46,17 @@ __all__ = [
     "unproject",
     "intrinsics_matrix",
     "crop_resize_intrinsics",
-    "opencv_from_pytorch3d",
-    "pytorch3d_from_opencv",
-    "colmap_from_opencv",
-    "opencv_from_colmap",
-    "opengl_c2w_from_opencv",
-    "opencv_from_opengl_c2w",
     "DegenerateRaysError",
+    *_CONVERSIONS,
 ]
 
-# OpenCV camera axes = FLIP_XY @ PyTorch3D camera axes (x and y flipped, z kept).
-_FLIP_XY = (-1.0, -1.0, 1.0)
+
+def __getattr__(name: str):
+    if name in _CONVERSIONS:
+        from . import camera_conversions
+
+        return getattr(camera_conversions, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class DegenerateRaysError(ValueError):
@@ -264,7 +265,7 @@ def canonicalize(
     degenerate: str = "raise",
     return_scale: bool = False,
 ):
-    """Express C cameras in the canonical frame of ``DESIGN.md``.
+    """Express C cameras in the canonical frame (``docs/conventions.md``, "Canonical frame").
 
     The world is moved so that camera 0 is at ``R = I, t = 0`` (new world = camera 0's frame)
     and scaled so that camera 0 is at distance 1 from the least-squares intersection of the
@@ -398,183 +399,3 @@ def crop_resize_intrinsics(
     out[..., 0, 2] = (K[..., 0, 2] + 0.5 - box[..., 0]) * sx - 0.5
     out[..., 1, 2] = (K[..., 1, 2] + 0.5 - box[..., 1]) * sy - 0.5
     return out
-
-
-# ----------------------------------------------------------------------------- conversions
-
-
-def _ndc_scale(
-    image_size, intrinsics_format: str, like: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Pixels per NDC unit along x and y, ``(..., 2)`` each: ``(scale_xy, half_wh)``."""
-    size = as_tensor(image_size, "image_size", dtype=like.dtype).to(like.device)
-    check_shape(size, "image_size", (2,))
-    if (size <= 0).any():
-        raise ValueError(f"image_size must be positive (H, W), got {size.tolist()}")
-    half_wh = size.flip(-1) / 2.0
-    if intrinsics_format == "ndc_isotropic":
-        scale = half_wh.min(dim=-1, keepdim=True).values.expand_as(half_wh)
-    elif intrinsics_format == "ndc_norm_image_bounds":
-        scale = half_wh
-    else:
-        raise ValueError(
-            f"unknown intrinsics_format {intrinsics_format!r}; "
-            "expected 'ndc_isotropic' or 'ndc_norm_image_bounds'"
-        )
-    return scale, half_wh
-
-
-def opencv_from_pytorch3d(
-    R: torch.Tensor,
-    T: torch.Tensor,
-    focal_length: torch.Tensor,
-    principal_point: torch.Tensor,
-    image_size,
-    intrinsics_format: str = "ndc_isotropic",
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """PyTorch3D / CO3D cameras to OpenCV ``(K, R, t)``.
-
-    PyTorch3D maps row vectors ``X_cam = X_world @ R + T`` into a camera with +X left, +Y up;
-    OpenCV's +x right, +y down is the same camera with x and y flipped. So ``R_cv = F R^T`` and
-    ``t_cv = F T`` with ``F = diag(-1, -1, 1)``. Intrinsics follow PyTorch3D's own
-    ``opencv_from_cameras_projection``: ``f_px = f_ndc * s``, ``p_px = W/2 - p_ndc * s`` (and
-    ``H/2`` for y), where ``s`` is half the shorter side (``ndc_isotropic``) or half of each side
-    (``ndc_norm_image_bounds``).
-
-    Args:
-        R: ``(..., 3, 3)`` PyTorch3D rotations.
-        T: ``(..., 3)`` PyTorch3D translations.
-        focal_length: ``(..., 2)`` NDC focal lengths (a ``(...,)`` or ``(..., 1)`` scalar is
-            broadcast to both axes).
-        principal_point: ``(..., 2)`` NDC principal point.
-        image_size: ``(..., 2)`` as ``(H, W)`` in pixels.
-        intrinsics_format: ``"ndc_isotropic"`` (CO3D v2) or ``"ndc_norm_image_bounds"`` (v1).
-
-    Returns:
-        ``K (..., 3, 3)``, ``R (..., 3, 3)``, ``t (..., 3)``, OpenCV world-to-camera.
-    """
-    R, T = _check_pose(R, T)
-    check_finite(R, "R")
-    check_finite(T, "T")
-    f = as_tensor(focal_length, "focal_length", dtype=R.dtype)
-    if f.dim() == 0 or f.shape[-1] != 2:
-        f = f[..., None] if (f.dim() == 0 or f.shape[-1] != 1) else f
-        f = f.expand(*f.shape[:-1], 2)
-    p = as_tensor(principal_point, "principal_point", dtype=R.dtype)
-    check_shape(p, "principal_point", (2,))
-    check_finite(f, "focal_length")
-    check_finite(p, "principal_point")
-    if (f <= 0).any():
-        raise ValueError(f"focal_length must be positive, got {f.tolist()}")
-    scale, half_wh = _ndc_scale(image_size, intrinsics_format, R)
-    f_px = f * scale
-    p_px = half_wh - p * scale
-    K = intrinsics_matrix(f_px[..., 0], f_px[..., 1], p_px[..., 0], p_px[..., 1])
-    flip = torch.tensor(_FLIP_XY, dtype=R.dtype, device=R.device)
-    R_cv = flip[:, None] * R.transpose(-1, -2)
-    t_cv = flip * T
-    return K, R_cv, t_cv
-
-
-def pytorch3d_from_opencv(
-    K: torch.Tensor,
-    R: torch.Tensor,
-    t: torch.Tensor,
-    image_size,
-    intrinsics_format: str = "ndc_isotropic",
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """OpenCV ``(K, R, t)`` to PyTorch3D / CO3D ``(R, T, focal_length, principal_point)``.
-
-    The exact inverse of :func:`opencv_from_pytorch3d` (see there). Skew in ``K`` must be zero.
-
-    Returns:
-        ``R (..., 3, 3)``, ``T (..., 3)``, ``focal_length (..., 2)``, ``principal_point (..., 2)``
-        (NDC, in ``intrinsics_format``).
-    """
-    R, t = _check_pose(R, t)
-    K = as_tensor(K, "K", dtype=R.dtype)
-    check_shape(K, "K", (3, 3))
-    check_finite(K, "K")
-    if (K[..., 0, 1].abs() > 1e-9).any():
-        raise ValueError("K has non-zero skew, which PyTorch3D's cameras cannot represent")
-    fx, fy = K[..., 0, 0], K[..., 1, 1]
-    if (fx <= 0).any() or (fy <= 0).any():
-        raise ValueError("K: focal lengths must be positive")
-    scale, half_wh = _ndc_scale(image_size, intrinsics_format, R)
-    f_px = torch.stack([fx, fy], -1)
-    p_px = torch.stack([K[..., 0, 2], K[..., 1, 2]], -1)
-    focal = f_px / scale
-    pp = (half_wh - p_px) / scale
-    flip = torch.tensor(_FLIP_XY, dtype=R.dtype, device=R.device)
-    R_p3d = (flip[:, None] * R).transpose(-1, -2)
-    T_p3d = flip * t
-    return R_p3d, T_p3d, focal, pp
-
-
-def colmap_from_opencv(
-    K: torch.Tensor, R: torch.Tensor, t: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """OpenCV ``(K, R, t)`` to COLMAP ``qvec (w, x, y, z)``, ``tvec`` and PINHOLE params.
-
-    COLMAP stores the same world-to-camera transform (OpenCV axes) as a quaternion; its pixel
-    grid puts the centre of the top-left pixel at ``(0.5, 0.5)``, so ``c_colmap = c_cv + 0.5``.
-
-    Returns:
-        ``qvec (..., 4)`` (w >= 0), ``tvec (..., 3)``, ``params (..., 4)`` = ``fx, fy, cx, cy``.
-    """
-    R, t = _check_pose(R, t)
-    K = as_tensor(K, "K", dtype=R.dtype)
-    check_shape(K, "K", (3, 3))
-    params = torch.stack([K[..., 0, 0], K[..., 1, 1], K[..., 0, 2] + 0.5, K[..., 1, 2] + 0.5], -1)
-    return matrix_to_quaternion(R), t.clone(), params
-
-
-def opencv_from_colmap(
-    qvec: torch.Tensor, tvec: torch.Tensor, params: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """COLMAP ``qvec (w, x, y, z)``, ``tvec``, PINHOLE ``params (fx, fy, cx, cy)`` to OpenCV
-    ``(K, R, t)``.
-
-    ``SIMPLE_PINHOLE`` params ``(f, cx, cy)`` are accepted too.
-    """
-    qvec = as_tensor(qvec, "qvec")
-    tvec = as_tensor(tvec, "tvec", dtype=qvec.dtype)
-    params = as_tensor(params, "params", dtype=qvec.dtype)
-    check_shape(tvec, "tvec", (3,))
-    if params.shape[-1] == 3:
-        params = torch.stack([params[..., 0], params[..., 0], params[..., 1], params[..., 2]], -1)
-    check_shape(params, "params (fx, fy, cx, cy)", (4,))
-    K = intrinsics_matrix(
-        params[..., 0], params[..., 1], params[..., 2] - 0.5, params[..., 3] - 0.5
-    )
-    return K, quaternion_to_matrix(qvec), tvec.clone()
-
-
-_GL_FROM_CV = (1.0, -1.0, -1.0)  # camera axes: OpenGL = diag(1, -1, -1) OpenCV
-
-
-def opengl_c2w_from_opencv(R: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-    """OpenCV world-to-camera ``(R, t)`` to an OpenGL / NeRF camera-to-world matrix ``(..., 4, 4)``.
-
-    This is nerfstudio's ``transforms.json`` ``transform_matrix`` (camera +x right, +y up, looking
-    along -z): columns 0-2 are the camera axes in world coordinates, column 3 the centre.
-    """
-    R, t = _check_pose(R, t)
-    flip = torch.tensor(_GL_FROM_CV, dtype=R.dtype, device=R.device)
-    c2w = torch.zeros(*R.shape[:-2], 4, 4, dtype=R.dtype, device=R.device)
-    c2w[..., :3, :3] = R.transpose(-1, -2) * flip  # flip columns y and z
-    c2w[..., :3, 3] = camera_centers(R, t)
-    c2w[..., 3, 3] = 1.0
-    return c2w
-
-
-def opencv_from_opengl_c2w(c2w: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """OpenGL / NeRF camera-to-world ``(..., 4, 4)`` (or ``(..., 3, 4)``) to OpenCV ``(R, t)``."""
-    c2w = as_tensor(c2w, "c2w")
-    check_shape(c2w, "c2w", (-1, 4))
-    if c2w.shape[-2] not in (3, 4):
-        raise ValueError(f"c2w: expected shape (..., 4, 4) or (..., 3, 4), got {tuple(c2w.shape)}")
-    flip = torch.tensor(_GL_FROM_CV, dtype=c2w.dtype, device=c2w.device)
-    R = (c2w[..., :3, :3] * flip).transpose(-1, -2)
-    t = -(R @ c2w[..., :3, 3:4])[..., 0]
-    return R, t

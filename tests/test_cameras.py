@@ -1,6 +1,5 @@
 import math
 
-import numpy as np
 import pytest
 import torch
 from hypothesis import given
@@ -10,23 +9,17 @@ from sparsepose_lite.cameras import (
     DegenerateRaysError,
     camera_centers,
     canonicalize,
-    colmap_from_opencv,
     crop_resize_intrinsics,
     intrinsics_matrix,
     invert_pose,
     look_at,
-    opencv_from_colmap,
-    opencv_from_opengl_c2w,
-    opencv_from_pytorch3d,
-    opengl_c2w_from_opencv,
     principal_ray_intersection,
     project,
-    pytorch3d_from_opencv,
     relative_pose,
     transform_points,
     unproject,
 )
-from sparsepose_lite.rotations import axis_angle_to_matrix, is_rotation_matrix, random_rotations
+from sparsepose_lite.rotations import axis_angle_to_matrix, is_rotation_matrix
 
 from .geometry_strategies import axis_angles
 
@@ -237,128 +230,3 @@ def test_crop_resize_intrinsics_matches_interpolated_image_content():
     sampled = torch.nn.functional.grid_sample(res, grid[None, None], align_corners=False)[0, :, 0].T
     assert inside.sum() > 10
     assert torch.allclose(sampled[inside], uv_old[inside], atol=1e-9)
-
-
-# --------------------------------------------------------------------- PyTorch3D / CO3D
-
-
-def p3d_project_reference(X, R, T, focal, pp, image_size_hw, fmt):
-    """Independent reference: PyTorch3D's PerspectiveCameras (NDC) then its NDC->pixel map."""
-    Xc = X @ R + T  # row vectors
-    ndc = focal * Xc[..., :2] / Xc[..., 2:] + pp  # +X left, +Y up
-    H, W = image_size_hw
-    if fmt == "ndc_isotropic":
-        s = torch.tensor([min(H, W) / 2.0] * 2, dtype=X.dtype)
-    else:
-        s = torch.tensor([W / 2.0, H / 2.0], dtype=X.dtype)
-    return torch.stack([W / 2.0 - ndc[..., 0] * s[0], H / 2.0 - ndc[..., 1] * s[1]], -1)
-
-
-def test_pytorch3d_hand_worked_example():
-    # identity rotation, 5 units ahead, NDC focal 2, image 100 x 200 (H x W), isotropic
-    K, R, t = opencv_from_pytorch3d(
-        torch.eye(3, dtype=f64),
-        torch.tensor([0.0, 0, 5], dtype=f64),
-        torch.tensor([2.0, 2.0], dtype=f64),
-        torch.zeros(2, dtype=f64),
-        (100, 200),
-        "ndc_isotropic",
-    )
-    assert torch.allclose(K, torch.tensor([[100.0, 0, 100], [0, 100, 50], [0, 0, 1]], dtype=f64))
-    assert torch.allclose(R, torch.diag(torch.tensor([-1.0, -1, 1], dtype=f64)))
-    assert torch.allclose(t, torch.tensor([0.0, 0, 5], dtype=f64))
-    # world point (1, 0, 0): PyTorch3D NDC x = +0.4 (left of centre) -> pixel u = 100 - 0.4*50 = 80
-    uv, _ = project(torch.tensor([[1.0, 0, 0]], dtype=f64), K, R, t)
-    assert torch.allclose(uv, torch.tensor([[80.0, 50.0]], dtype=f64))
-
-
-@pytest.mark.parametrize("fmt", ["ndc_isotropic", "ndc_norm_image_bounds"])
-@given(aa=axis_angles(), seed=st.integers(0, 10_000))
-def test_pytorch3d_conversion_matches_reference_projection_and_round_trips(fmt, aa, seed):
-    g = torch.Generator().manual_seed(seed)
-    R = axis_angle_to_matrix(aa)
-    T = torch.tensor([0.1, -0.2, 4.0], dtype=f64) + 0.1 * torch.randn(3, generator=g, dtype=f64)
-    focal = 1.5 + torch.rand(2, generator=g, dtype=f64)
-    pp = 0.1 * torch.randn(2, generator=g, dtype=f64)
-    hw = (
-        int(torch.randint(20, 300, (1,), generator=g)),
-        int(torch.randint(20, 300, (1,), generator=g)),
-    )
-    K, Rcv, tcv = opencv_from_pytorch3d(R, T, focal, pp, hw, fmt)
-    X = torch.randn(8, 3, generator=g, dtype=f64) * 0.5
-    uv, _ = project(X, K, Rcv, tcv)
-    assert torch.allclose(uv, p3d_project_reference(X, R, T, focal, pp, hw, fmt), atol=1e-8)
-    R2, T2, f2, p2 = pytorch3d_from_opencv(K, Rcv, tcv, hw, fmt)
-    for a, b in ((R2, R), (T2, T), (f2, focal), (p2, pp)):
-        assert torch.allclose(a, b, atol=1e-10)
-
-
-def test_pytorch3d_batched_and_bad_input():
-    R = random_rotations(5, torch.Generator().manual_seed(0), dtype=f64)
-    T = torch.randn(5, 3, dtype=f64)
-    K, Rc, tc = opencv_from_pytorch3d(
-        R,
-        T,
-        torch.ones(5, 2, dtype=f64),
-        torch.zeros(5, 2, dtype=f64),
-        torch.tensor([[64, 80]] * 5),
-        "ndc_isotropic",
-    )
-    assert K.shape == (5, 3, 3) and Rc.shape == (5, 3, 3) and tc.shape == (5, 3)
-    with pytest.raises(ValueError, match="unknown intrinsics_format 'screen'"):
-        opencv_from_pytorch3d(R, T, torch.ones(5, 2), torch.zeros(5, 2), (64, 64), "screen")
-    with pytest.raises(ValueError, match="focal_length must be positive"):
-        opencv_from_pytorch3d(R, T, -torch.ones(5, 2), torch.zeros(5, 2), (64, 64))
-    with pytest.raises(ValueError, match=r"expected shape \(\.\.\., 3, 3\), got \(5, 3\)"):
-        opencv_from_pytorch3d(T, T, torch.ones(5, 2), torch.zeros(5, 2), (64, 64))
-
-
-# --------------------------------------------------------------------- COLMAP
-
-
-def test_colmap_hand_example_and_round_trip():
-    K = torch.tensor([[500.0, 0, 255.5], [0, 510.0, 191.5], [0, 0, 1]], dtype=f64)
-    R = axis_angle_to_matrix(torch.tensor([0.0, 0.0, math.pi / 2], dtype=f64))
-    t = torch.tensor([1.0, 2.0, 3.0], dtype=f64)
-    q, tv, params = colmap_from_opencv(K, R, t)
-    assert torch.allclose(q, torch.tensor([math.sqrt(0.5), 0, 0, math.sqrt(0.5)], dtype=f64))
-    assert torch.allclose(params, torch.tensor([500.0, 510.0, 256.0, 192.0], dtype=f64))  # +0.5
-    K2, R2, t2 = opencv_from_colmap(q, tv, params)
-    assert torch.allclose(K2, K) and torch.allclose(R2, R) and torch.allclose(t2, t)
-
-
-def test_colmap_agrees_with_pycolmap_projection():
-    pycolmap = pytest.importorskip("pycolmap")
-    K = torch.tensor([[300.0, 0, 127.5], [0, 300.0, 95.5], [0, 0, 1]], dtype=f64)
-    R, t = random_cameras(1, 11)
-    R, t = R[0], t[0]
-    q, tv, params = colmap_from_opencv(K, R, t)
-    cam = pycolmap.Camera(model="PINHOLE", width=256, height=192, params=params.tolist())
-    w, x, y, z = q.tolist()
-    pose = pycolmap.Rigid3d(pycolmap.Rotation3d(np.array([x, y, z, w])), tv.numpy())
-    X = torch.randn(5, 3, dtype=f64) * 0.3
-    ours, _ = project(X, K, R, t)
-    cam_pts = np.stack([pose * p for p in X.numpy()])
-    theirs = np.stack([cam.img_from_cam(p) for p in cam_pts])[:, :2]
-    # COLMAP pixels are ours + 0.5 (its top-left pixel centre is (0.5, 0.5))
-    assert np.allclose(theirs, ours.numpy() + 0.5, atol=1e-6)
-
-
-# --------------------------------------------------------------------- OpenGL / NeRF
-
-
-def test_opengl_hand_example_and_round_trip():
-    # OpenGL camera at (0, 0, 2) with identity orientation looks down -z at the origin
-    c2w = torch.eye(4, dtype=f64)
-    c2w[2, 3] = 2.0
-    R, t = opencv_from_opengl_c2w(c2w)
-    assert torch.allclose(R, torch.diag(torch.tensor([1.0, -1, -1], dtype=f64)))
-    assert torch.allclose(t, torch.tensor([0.0, 0, 2], dtype=f64))
-    # the origin is in front of the OpenCV camera, on its axis
-    x = transform_points(R, t, torch.zeros(1, 3, dtype=f64))
-    assert torch.allclose(x, torch.tensor([[0.0, 0, 2]], dtype=f64))
-    assert torch.allclose(opengl_c2w_from_opencv(R, t), c2w)
-    Rr, tr = random_cameras(6, 4)
-    R2, t2 = opencv_from_opengl_c2w(opengl_c2w_from_opencv(Rr, tr))
-    assert torch.allclose(R2, Rr) and torch.allclose(t2, tr)
-    assert torch.allclose(opencv_from_opengl_c2w(opengl_c2w_from_opencv(Rr, tr)[:, :3])[0], Rr)

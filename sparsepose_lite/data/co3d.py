@@ -24,7 +24,7 @@ A frame annotation (the schema of ``co3d/dataset/data_types.py``)::
 Paths are relative to the root. The viewpoint is PyTorch3D's: row vectors,
 ``X_cam = X_world @ R + T``, +X left, +Y up, focal length and principal point in NDC. This
 module converts it to the package's OpenCV convention with
-:func:`sparsepose_lite.cameras.opencv_from_pytorch3d` and never on its own.
+:func:`sparsepose_lite.camera_conversions.opencv_from_pytorch3d` and never on its own.
 
 Depth maps are 16-bit PNGs whose uint16 bits are float16 values; depth is that value times
 ``scale_adjustment``. Non-finite values read as 0 (no depth), as CO3D's loader does.
@@ -153,7 +153,7 @@ def make_frame_annotation(
     """One CO3D frame annotation (a JSON-ready dict) from a PyTorch3D viewpoint.
 
     ``R (3, 3)``, ``T (3,)``, ``focal_length (2,)``, ``principal_point (2,)`` are PyTorch3D's
-    (see :func:`sparsepose_lite.cameras.pytorch3d_from_opencv`).
+    (see :func:`sparsepose_lite.camera_conversions.pytorch3d_from_opencv`).
     """
     if intrinsics_format not in INTRINSICS_FORMATS:
         raise ValueError(
@@ -354,7 +354,7 @@ def _opencv_cameras(frames: list[FrameRecord]):
     """OpenCV ``K, R, t`` (float64 tensors) for a list of frames, via the package's conversion."""
     import torch
 
-    from sparsepose_lite.cameras import opencv_from_pytorch3d
+    from sparsepose_lite.camera_conversions import opencv_from_pytorch3d
 
     n = len(frames)
     K = torch.zeros(n, 3, 3, dtype=torch.float64)

@@ -99,7 +99,7 @@ def write_sequence(
     """Render one sequence and write it atomically; return its name (skip if already done)."""
     import torch
 
-    from sparsepose_lite.cameras import pytorch3d_from_opencv
+    from sparsepose_lite.camera_conversions import pytorch3d_from_opencv
 
     out = Path(out)
     name = sequence_name(category, index, seed)
@@ -190,7 +190,7 @@ def _prewarm(category: str, image_size: int, background: str) -> None:
     workers, so the cached values are the ones a worker would compute."""
     import torch
 
-    from sparsepose_lite.cameras import pytorch3d_from_opencv
+    from sparsepose_lite.camera_conversions import pytorch3d_from_opencv
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)

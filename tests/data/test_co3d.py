@@ -11,9 +11,12 @@ import numpy as np
 import pytest
 import torch
 
-from sparsepose_lite.cameras import look_at, pytorch3d_from_opencv
+from sparsepose_lite.camera_conversions import pytorch3d_from_opencv
+from sparsepose_lite.cameras import look_at, project
 from sparsepose_lite.data import co3d
 from sparsepose_lite.data.dataset import CO3DDataset
+
+from . import dot_world
 
 # ----------------------------------------------------------------------------- encodings
 
@@ -147,8 +150,10 @@ def test_cameras_read_back_exactly(tmp_path, fmt):
 
 def test_hand_worked_pytorch3d_viewpoint(tmp_path):
     # PyTorch3D camera R = I, T = (0, 0, 3), f = 2 (NDC), p = (0.1, 0), image 100 x 200 (H x W),
-    # ndc_isotropic: s = 50 px per NDC unit -> fx = fy = 100, cx = 100 - 0.1 * 50 = 95, cy = 50;
-    # OpenCV axes flip x and y: R = diag(-1, -1, 1), t = (0, 0, 3).
+    # ndc_isotropic: s = 50 px per NDC unit -> fx = fy = 100; NDC 0 is the image centre, which
+    # is ((200 - 1) / 2, (100 - 1) / 2) = (99.5, 49.5) on OpenCV's grid (top-left pixel centre at
+    # (0, 0)), so cx = 99.5 - 0.1 * 50 = 94.5, cy = 49.5; OpenCV axes flip x and y:
+    # R = diag(-1, -1, 1), t = (0, 0, 3).
     def edit(entries):
         entries[:] = entries[:1]
         entries[0]["image"]["size"] = [100, 200]
@@ -158,9 +163,48 @@ def test_hand_worked_pytorch3d_viewpoint(tmp_path):
 
     write_fixture(tmp_path, n=1, edit=edit)
     (s,) = co3d.load_category(tmp_path, "apple")
-    assert s.K[0].tolist() == [[100, 0, 95], [0, 100, 50], [0, 0, 1]]
+    assert s.K[0].tolist() == [[100, 0, 94.5], [0, 100, 49.5], [0, 0, 1]]
     assert s.R[0].tolist() == [[-1, 0, 0], [0, -1, 0], [0, 0, 1]]
     assert s.t[0].tolist() == [0, 0, 3]
+
+
+@pytest.mark.parametrize("fmt", co3d.INTRINSICS_FORMATS)
+def test_principal_point_at_ndc_zero_is_the_image_centre(tmp_path, fmt):
+    # 80 x 64 (W x H), principal point at NDC 0: the centre of the image, between pixels 39 and
+    # 40 across and 31 and 32 down, so cx = (80 - 1) / 2 = 39.5 and cy = (64 - 1) / 2 = 31.5
+    # in either format (not 40 and 32, the centre on a grid whose origin is the image corner)
+    def edit(entries):
+        entries[:] = entries[:1]
+        entries[0]["image"]["size"] = [64, 80]
+        entries[0]["viewpoint"].update(principal_point=[0, 0], intrinsics_format=fmt)
+
+    write_fixture(tmp_path, n=1, edit=edit)
+    (s,) = co3d.load_category(tmp_path, "apple")
+    assert (s.K[0, 0, 2].item(), s.K[0, 1, 2].item()) == (39.5, 31.5)
+
+
+@pytest.mark.parametrize("fmt", co3d.INTRINSICS_FORMATS)
+@pytest.mark.parametrize("hw", [(64, 80), (80, 64)])
+def test_known_points_land_where_the_ray_caster_drew_them(tmp_path, fmt, hw):
+    # dots on a plane, ray-cast through PyTorch3D's own NDC pixel grid from PyTorch3D cameras
+    # (principal points off centre, fx != fy), written as CO3D annotations and read back by the
+    # loader: each dot's centre, projected by the loaded OpenCV camera, lands on the centroid of
+    # the dot's pixels (a camera off by half a pixel misses by 0.7 px)
+    H, W = hw
+    dot_world.write_pytorch3d_category(tmp_path, H, W, fmt)
+    (s,) = co3d.load_category(tmp_path, "dots")
+    annotations = co3d.read_jgz(tmp_path / "dots" / co3d.FRAME_ANNOTATIONS)
+    for rec, entry, K_i, R_i, t_i in zip(s.frames, annotations, s.K, s.R, s.t, strict=True):
+        mask = co3d.load_mask(tmp_path / rec.mask_path).astype(np.float64)
+        uv = project(dot_world.DOTS, K_i, R_i, t_i)[0].numpy()
+        assert dot_world.centroid_errors(mask, uv).max() < 0.05
+        # the fixture agrees with itself: PyTorch3D's projection onto its grid, by hand
+        vp = {k: torch.tensor(v, dtype=torch.float64) for k, v in entry["viewpoint"].items()
+              if k != "intrinsics_format"}  # fmt: skip
+        X = dot_world.DOTS @ vp["R"] + vp["T"]
+        ndc = vp["focal_length"] * X[:, :2] / X[:, 2:] + vp["principal_point"]
+        uv_p3d = torch.stack(dot_world.pixels_of_ndc(ndc[:, 0], ndc[:, 1], H, W, fmt), -1)
+        assert dot_world.centroid_errors(mask, uv_p3d.numpy()).max() < 0.05
 
 
 def test_set_lists_filter_frames(tmp_path):

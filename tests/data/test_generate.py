@@ -11,9 +11,11 @@ import pytest
 import torch
 
 from sparsepose_lite import cli
+from sparsepose_lite.cameras import project
 from sparsepose_lite.data import co3d
 from sparsepose_lite.data import generate as gen
 
+from . import dot_world
 from .fake_world import real_world_available
 
 
@@ -74,6 +76,28 @@ def test_layout_and_exact_ground_truth(fake, tmp_path):
     assert f.mask_mass == float(r["mask"][0].sum())
     rgb = co3d.load_image(tmp_path / f.image_path)
     assert np.abs(rgb / 255.0 - r["rgb"][0].permute(1, 2, 0).numpy()).max() <= 0.5 / 255 + 1e-6
+
+
+def test_written_cameras_put_known_points_where_the_world_drew_them(tmp_path, monkeypatch):
+    # a world of dots on a plane, ray-cast on OpenCV's grid, written by generate: PyTorch3D's
+    # own projection of each dot (its NDC, then its rasterizer's pixel grid, by hand) from the
+    # written annotation lands on the centroid of the dot's pixels in the written mask, and so
+    # does the OpenCV camera the loader reads back
+    monkeypatch.setattr(gen, "_world", lambda: dot_world)
+    _run(tmp_path, sequences_per_category=1, frames=3, image_size=64)
+    (s,) = co3d.load_category(tmp_path, "dots")
+    entries = co3d.read_jgz(tmp_path / "dots" / co3d.FRAME_ANNOTATIONS)
+    for rec, entry, K_i, R_i, t_i in zip(s.frames, entries, s.K, s.R, s.t, strict=True):
+        vp = entry["viewpoint"]
+        R, T, focal, pp = (torch.tensor(vp[k], dtype=torch.float64)
+                           for k in ("R", "T", "focal_length", "principal_point"))  # fmt: skip
+        X = dot_world.DOTS @ R + T
+        ndc = focal * X[:, :2] / X[:, 2:] + pp
+        uv = torch.stack(dot_world.pixels_of_ndc(ndc[:, 0], ndc[:, 1], 64, 64, "ndc_isotropic"), -1)
+        mask = co3d.load_mask(tmp_path / rec.mask_path).astype(np.float64)
+        assert dot_world.centroid_errors(mask, uv.numpy()).max() < 0.05
+        uv_cv = project(dot_world.DOTS, K_i, R_i, t_i)[0]
+        assert dot_world.centroid_errors(mask, uv_cv.numpy()).max() < 0.05
 
 
 # CO3D's own loader (co3d/dataset/data_types.py) raises KeyError on keys its dataclasses lack
