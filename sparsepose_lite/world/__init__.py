@@ -28,7 +28,8 @@ Public API (what the data and model code use):
 * ``make_sequence(category, seed, n_frames=100, image_size=128, background="world")`` ->
   :class:`Sequence` with ``.render(frame_indices, image_size=None)``
 
-Modules: :mod:`.primitives` (closed-form ray casting), :mod:`.categories` (the shape families),
+Modules: :mod:`.primitives` (closed-form ray casting), :mod:`.categories` (the categories and
+their split), :mod:`.train_shapes` and :mod:`.heldout_shapes` (their shape families),
 :mod:`.textures` (photographs and patterns), :mod:`.surroundings` (ground and backdrop),
 :mod:`.scene`, :mod:`.orbits`, :mod:`.render`, :mod:`.sequence`, :mod:`.preview` (a PNG grid:
 ``python -m sparsepose_lite.world.preview --out world.png``).

@@ -14,7 +14,8 @@ and all primitives at once, by two small matrix products and ~50 elementwise ope
 The union's visible surface is the first hit over all primitives (the camera is outside them).
 
 Parts are first described in plain numpy (:class:`Part`, built by :func:`sphere`,
-:func:`ellipsoid`, :func:`cylinder`, :func:`cone`, :func:`box`, :func:`capsule`), then
+:func:`ellipsoid`, :func:`cylinder`, :func:`cone`, :func:`box`, :func:`capsule`,
+:func:`wheel`; :func:`group` gives several one material), then
 compiled into tensors (:class:`PrimitiveSet`) for the renderer.
 
 >>> parts = [sphere([0, 0, 0.5], 0.5), box([0, 0, -0.2], [0.4, 0.4, 0.2])]
@@ -41,6 +42,8 @@ __all__ = [
     "cone",
     "box",
     "capsule",
+    "wheel",
+    "group",
     "rotation_about",
     "PrimitiveSet",
     "compile_parts",
@@ -48,10 +51,12 @@ __all__ = [
     "intersect",
     "intersect_rays",
     "N_FACES",
+    "MAX_PARTS",
 ]
 
 N_FACES = 6  # texture parts per primitive: quadric side/top/bottom use 0..2, box faces 0..5
 _EPS = 1e-5  # hits closer than this along the ray are ignored
+MAX_PARTS = 12  # parts of one object at most: the renderer's speed budget
 
 
 # ----------------------------------------------------------------------------- parts (numpy)
@@ -168,6 +173,20 @@ def box(center, half_sizes, axes=None) -> Part:
 def capsule(p0, p1, radius: float) -> list[Part]:
     """A cylinder with spherical ends (three parts)."""
     return [cylinder(p0, p1, radius), sphere(p0, radius), sphere(p1, radius)]
+
+
+def wheel(x: float, y: float, radius: float, width: float) -> Part:
+    """A wheel centred at ``(x, y)``: a cylinder along world y touching the ground ``z = 0``."""
+    return cylinder([x, y - width / 2, radius], [x, y + width / 2, radius], radius)
+
+
+def group(index: int, *parts: Part | list[Part]) -> list[Part]:
+    """``parts`` (Parts or lists of Parts) flattened into one list, all in material group
+    ``index`` (they share a material, like the four legs of a chair)."""
+    out = []
+    for p in parts:
+        out.extend(x.in_group(index) for x in (p if isinstance(p, list) else [p]))
+    return out
 
 
 # ----------------------------------------------------------------------------- compiled tensors

@@ -164,50 +164,61 @@ def render(
     frame_ids = torch.as_tensor(frame_ids).cpu()
     if frame_ids.shape != (Fn,):
         raise ValueError(f"render: frame_ids must have shape ({Fn},), got {tuple(frame_ids.shape)}")
-    Hs, Ws = H * ss, W * ss
     if ss > 1:
         box = torch.tensor([0.0, 0.0, W, H], device=dev).expand(Fn, 4)
-        K = crop_resize_intrinsics(K, box, (Hs, Ws))
-    scene = scene.to(dev)
+        K = crop_resize_intrinsics(K, box, (H * ss, W * ss))
     with torch.no_grad():
-        Rt = R.transpose(1, 2)
-        M = Rt @ torch.linalg.inv(K)  # d = M @ (u, v, 1)
-        centers = -(Rt @ t[:, :, None])[:, :, 0]
-        levels = _levels(scene, K, centers, 1)
-        HW = Hs * Ws
-        vv, uu = torch.meshgrid(
-            torch.arange(Hs, device=dev, dtype=torch.float32),
-            torch.arange(Ws, device=dev, dtype=torch.float32),
-            indexing="ij",
-        )
-        pixT = torch.stack([uu.reshape(-1), vv.reshape(-1), torch.ones(HW, device=dev)])
-        rgb = torch.empty(Fn, 3, HW, device=dev)
-        mask = torch.empty(Fn, 1, HW, dtype=torch.bool, device=dev)
-        depth = torch.empty(Fn, 1, HW, device=dev)
-        chunk = CHUNK if dev.type == "cpu" else 1 << 21
-        for f0, f1, p0, p1 in _chunks(Fn, HW, chunk):
-            nf, npx = f1 - f0, p1 - p0
-            # (3 nf, 3) @ (3, npx): row (i, f) of the product is component i of frame f's rays.
-            dT = (M[f0:f1].transpose(0, 1).reshape(3 * nf, 3) @ pixT[:, p0:p1]).view(3, -1)
-            oT = centers[f0:f1].T[:, :, None].expand(3, nf, npx).reshape(3, nf * npx)
-            screen = None
-            if scene.background == "random":
-                pix = (pixT[:2, p0:p1].T + 0.5) / torch.tensor([Ws, Hs], device=dev)
-                frame = torch.arange(f0, f1, device=dev).repeat_interleave(npx)
-                screen = (pix.repeat(nf, 1), frame, frame_ids)
-            c_rgb, c_mask, c_depth = _render_rays(scene, oT, dT, levels, screen)
-            rgb[f0:f1, :, p0:p1] = c_rgb.view(nf, npx, 3).transpose(1, 2)
-            mask[f0:f1, 0, p0:p1] = c_mask.view(nf, npx)
-            depth[f0:f1, 0, p0:p1] = c_depth.view(nf, npx)
-        rgb = rgb.view(Fn, 3, Hs, Ws).clamp_(0, 1)
-        mask = mask.view(Fn, 1, Hs, Ws)
-        depth = depth.view(Fn, 1, Hs, Ws)
+        rgb, mask, depth = _cast_frames(scene.to(dev), K, R, t, (H * ss, W * ss), frame_ids)
         if ss > 1:
-            rgb = F.avg_pool2d(rgb, ss)
-            m = mask.float()
-            frac = F.avg_pool2d(m, ss)
-            d_obj = F.avg_pool2d(depth * m, ss) / frac.clamp_min(1e-6)
-            d_bg = F.avg_pool2d(depth * (1 - m), ss) / (1 - frac).clamp_min(1e-6)
-            mask = frac >= 0.5
-            depth = torch.where(mask, d_obj, d_bg)
+            rgb, mask, depth = _box_filter(rgb, mask, depth, ss)
         return {"rgb": rgb.contiguous(), "mask": mask.contiguous(), "depth": depth.contiguous()}
+
+
+def _cast_frames(scene: Scene, K, R, t, size: tuple[int, int], frame_ids: torch.Tensor):
+    """Colour ``(F, 3, H, W)``, mask ``(F, 1, H, W)`` and depth ``(F, 1, H, W)`` of the rays
+    through every pixel centre of ``F`` frames of ``size = (H, W)``, cast in chunks."""
+    Hs, Ws = size
+    Fn, dev = K.shape[0], K.device
+    Rt = R.transpose(1, 2)
+    M = Rt @ torch.linalg.inv(K)  # d = M @ (u, v, 1)
+    centers = -(Rt @ t[:, :, None])[:, :, 0]
+    levels = _levels(scene, K, centers, 1)
+    HW = Hs * Ws
+    vv, uu = torch.meshgrid(
+        torch.arange(Hs, device=dev, dtype=torch.float32),
+        torch.arange(Ws, device=dev, dtype=torch.float32),
+        indexing="ij",
+    )
+    pixT = torch.stack([uu.reshape(-1), vv.reshape(-1), torch.ones(HW, device=dev)])
+    rgb = torch.empty(Fn, 3, HW, device=dev)
+    mask = torch.empty(Fn, 1, HW, dtype=torch.bool, device=dev)
+    depth = torch.empty(Fn, 1, HW, device=dev)
+    chunk = CHUNK if dev.type == "cpu" else 1 << 21
+    for f0, f1, p0, p1 in _chunks(Fn, HW, chunk):
+        nf, npx = f1 - f0, p1 - p0
+        # (3 nf, 3) @ (3, npx): row (i, f) of the product is component i of frame f's rays.
+        dT = (M[f0:f1].transpose(0, 1).reshape(3 * nf, 3) @ pixT[:, p0:p1]).view(3, -1)
+        oT = centers[f0:f1].T[:, :, None].expand(3, nf, npx).reshape(3, nf * npx)
+        screen = None
+        if scene.background == "random":
+            pix = (pixT[:2, p0:p1].T + 0.5) / torch.tensor([Ws, Hs], device=dev)
+            frame = torch.arange(f0, f1, device=dev).repeat_interleave(npx)
+            screen = (pix.repeat(nf, 1), frame, frame_ids)
+        c_rgb, c_mask, c_depth = _render_rays(scene, oT, dT, levels, screen)
+        rgb[f0:f1, :, p0:p1] = c_rgb.view(nf, npx, 3).transpose(1, 2)
+        mask[f0:f1, 0, p0:p1] = c_mask.view(nf, npx)
+        depth[f0:f1, 0, p0:p1] = c_depth.view(nf, npx)
+    shape = (Fn, -1, Hs, Ws)
+    return rgb.view(shape).clamp_(0, 1), mask.view(shape), depth.view(shape)
+
+
+def _box_filter(rgb, mask, depth, ss: int):
+    """``ss x ss`` sub-pixels to one: mean colour, majority mask, and the mean depth of the
+    sub-pixels that agree with the mask."""
+    rgb = F.avg_pool2d(rgb, ss)
+    m = mask.float()
+    frac = F.avg_pool2d(m, ss)
+    d_obj = F.avg_pool2d(depth * m, ss) / frac.clamp_min(1e-6)
+    d_bg = F.avg_pool2d(depth * (1 - m), ss) / (1 - frac).clamp_min(1e-6)
+    mask = frac >= 0.5
+    return rgb, mask, torch.where(mask, d_obj, d_bg)

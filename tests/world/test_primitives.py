@@ -17,9 +17,11 @@ from sparsepose_lite.world.primitives import (
     cone,
     cylinder,
     ellipsoid,
+    group,
     intersect,
     rotation_about,
     sphere,
+    wheel,
 )
 
 
@@ -168,3 +170,15 @@ def test_bad_input():
         intersect(compile_parts([sphere([0, 0, 0], 1)]), torch.zeros(4, 2), torch.zeros(4, 2))
     with pytest.raises(ValueError, match="distinct"):
         cylinder([0, 0, 0], [0, 0, 0], 1.0)
+
+
+def test_wheel_and_group_by_hand():
+    # a wheel of radius 0.2 and width 0.1 at (1, 2): a cylinder along y from y = 1.95 to 2.05,
+    # its axis at height 0.2, so it spans x 0.8..1.2, z 0..0.4 (touching the ground)
+    lo, hi = wheel(1.0, 2.0, 0.2, 0.1).aabb()
+    assert np.allclose(lo, [0.8, 1.95, 0.0]) and np.allclose(hi, [1.2, 2.05, 0.4])
+    parts = group(
+        3, sphere([0, 0, 0], 1.0), [box([0, 0, 0], [1, 1, 1]), cone([0, 0, 0], [0, 0, 1], 1, 0.5)]
+    )
+    assert [p.kind for p in parts] == ["ellipsoid", "box", "frustum"]
+    assert [p.group for p in parts] == [3, 3, 3]
