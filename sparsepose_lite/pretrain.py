@@ -78,7 +78,7 @@ def _batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int) -> dict:
     import numpy as np
     import torch
 
-    from .data.dataset import _crop_nearest, assemble_views
+    from .data.crops import assemble_views, crop_nearest
     from .world import make_sequence
 
     rng = np.random.default_rng(step_seed)
@@ -109,7 +109,7 @@ def _batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int) -> dict:
         parts["depth"].append(
             torch.stack(
                 [
-                    _crop_nearest(d[0], b.long(), cfg.image_size)
+                    crop_nearest(d[0], b.long(), cfg.image_size)
                     for d, b in zip(r["depth"], v["boxes"], strict=False)
                 ]
             )

@@ -1,13 +1,15 @@
 """Data: CO3D's on-disk format, the ``generate`` command and the C-view datasets.
 
-* :mod:`sparsepose_lite.data.co3d` -- CO3D v2's layout and annotation schema, read (validated,
-  cameras converted to OpenCV) and written.
+* :mod:`sparsepose_lite.data.co3d` -- CO3D v2's layout, read (validated, cameras converted to
+  OpenCV); it re-exports the schema and the file encodings.
+* :mod:`sparsepose_lite.data.annotations` -- CO3D's annotation schema, made and parsed.
 * :mod:`sparsepose_lite.data.files` -- atomic, reproducible file writes and CO3D's image, mask
   and depth encodings (re-exported by ``co3d``; neither imports torch at import time).
 * :mod:`sparsepose_lite.data.generate` -- ``sparsepose-lite generate``: the synthetic world to
   disk in that format, reproducibly and resumably.
 * :mod:`sparsepose_lite.data.dataset` -- :class:`CO3DDataset` (any CO3D-format root),
   :class:`OnTheFlyDataset` (rendered in memory), sampling protocols and :func:`collate`.
+* :mod:`sparsepose_lite.data.crops` -- the square crops around the object and their intrinsics.
 
 Names are imported lazily so that ``import sparsepose_lite.data`` (and the CLI) stay fast.
 """

@@ -35,11 +35,11 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
-
-from sparsepose_lite.cameras import canonicalize, crop_resize_intrinsics
 
 from . import co3d
+from .crops import assemble_views, crop_nearest
+from .crops import crop_resize as crop_resize  # re-exported: importable from here as before
+from .crops import square_box as square_box
 
 MODES = ("train", "eval")
 PROTOCOLS = ("random", "uniform")
@@ -101,125 +101,6 @@ def sample_frame_indices(
         start = int(rng.integers(0, num_frames - w + 1))
         return np.sort(start + rng.choice(w, size=num_views, replace=False)).astype(np.int64)
     raise ValueError(f"unknown protocol {protocol!r}; use one of {PROTOCOLS}")
-
-
-def square_box(
-    mask: torch.Tensor,
-    margin: float = 0.1,
-    threshold: float = 0.4,
-    where: str = "",
-    jitter: float = 0.0,
-    rng: np.random.Generator | None = None,
-) -> torch.Tensor:
-    """Integer square box ``(x0, y0, x1, y1)`` (pixel edges) around a mask's foreground.
-
-    The side is the larger side of the bounding box of ``mask > threshold`` times ``1 + margin``
-    (rounded up), centred on it; the box may extend past the image (those pixels are padded
-    with zeros by :func:`crop_resize`). An empty mask gives the whole image's square, with a
-    warning (as CO3D's loader does).
-
-    Args:
-        mask: ``(H, W)`` foreground probability.
-        jitter: training augmentation: the centre moves by up to ``jitter`` times the side
-            and the side is scaled by a factor in ``[1 - jitter, 1 + jitter]`` (drawn from
-            ``rng``); the intrinsics follow the box, so they stay exact.
-    """
-    if mask.dim() != 2:
-        raise ValueError(f"mask: expected shape (H, W), got {tuple(mask.shape)}")
-    H, W = mask.shape
-    fg = mask > threshold
-    if not fg.any():
-        warnings.warn(f"{where}: empty foreground mask; cropping the whole image", stacklevel=2)
-        x0, y0, x1, y1 = 0.0, 0.0, float(W), float(H)
-    else:
-        ys = torch.nonzero(fg.any(1))[:, 0]
-        xs = torch.nonzero(fg.any(0))[:, 0]
-        x0, x1, y0, y1 = float(xs[0]), float(xs[-1] + 1), float(ys[0]), float(ys[-1] + 1)
-        margin_side = max(x1 - x0, y1 - y0) * (1.0 + margin)
-        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-        x0, x1, y0, y1 = (
-            cx - margin_side / 2,
-            cx + margin_side / 2,
-            cy - margin_side / 2,
-            cy + margin_side / 2,
-        )
-    side_f, cx, cy = max(x1 - x0, y1 - y0), (x0 + x1) / 2, (y0 + y1) / 2
-    if jitter > 0 and rng is not None:
-        dx, dy, ds = rng.uniform(-jitter, jitter, size=3)
-        cx, cy, side_f = cx + dx * side_f, cy + dy * side_f, side_f * (1.0 + ds)
-    side = max(2, int(np.ceil(side_f)))
-    bx = int(np.floor(cx - side / 2 + 0.5))
-    by = int(np.floor(cy - side / 2 + 0.5))
-    return torch.tensor([bx, by, bx + side, by + side], dtype=torch.int64)
-
-
-def crop_resize(image: torch.Tensor, box: torch.Tensor, size: int) -> torch.Tensor:
-    """Crop ``image (..., H, W)`` to the integer ``box`` (zero padding outside), resize to ``size``.
-
-    Bilinear with antialiasing and ``align_corners=False``, so a source pixel centre ``u`` lands
-    at ``(u + 0.5 - x0) * size / (x1 - x0) - 0.5``: exactly the mapping of
-    :func:`sparsepose_lite.cameras.crop_resize_intrinsics`.
-    """
-    H, W = image.shape[-2:]
-    x0, y0, x1, y1 = (int(v) for v in box)
-    if x1 <= x0 or y1 <= y0:
-        raise ValueError(f"crop_resize: empty box {box.tolist()}")
-    pad = (max(0, -x0), max(0, x1 - W), max(0, -y0), max(0, y1 - H))
-    if any(pad):
-        image = F.pad(image, pad)
-        x0, x1, y0, y1 = x0 + pad[0], x1 + pad[0], y0 + pad[2], y1 + pad[2]
-    crop = image[..., y0:y1, x0:x1]
-    lead = crop.shape[:-2]
-    crop = crop.reshape(-1, *crop.shape[-3:]) if crop.dim() >= 3 else crop[None, None]
-    out = F.interpolate(
-        crop.float(), size=(size, size), mode="bilinear", align_corners=False, antialias=True
-    )
-    return out.reshape(*lead, size, size)
-
-
-def assemble_views(
-    images: torch.Tensor,
-    masks: torch.Tensor,
-    K: torch.Tensor,
-    R: torch.Tensor,
-    t: torch.Tensor,
-    image_size: int,
-    margin: float = 0.1,
-    mask_threshold: float = 0.4,
-    names: list[str] | None = None,
-    jitter: float = 0.0,
-    rng: np.random.Generator | None = None,
-) -> dict[str, torch.Tensor]:
-    """Crop C views around their objects and build the camera entries of a sample.
-
-    Args:
-        images: list or tensor of C images ``(3, H_i, W_i)`` float in [0, 1].
-        masks: C masks ``(1, H_i, W_i)`` float in [0, 1] (for the crop box).
-        K: ``(C, 3, 3)``, R: ``(C, 3, 3)``, t: ``(C, 3)`` source cameras (OpenCV).
-        names: per-view names for warnings (file paths).
-        jitter, rng: crop augmentation, see :func:`square_box`.
-    """
-    C = len(images)
-    names = names or [""] * C
-    boxes = torch.stack(
-        [square_box(masks[i][0], margin, mask_threshold, names[i], jitter, rng) for i in range(C)]
-    )
-    imgs = torch.stack([crop_resize(images[i], boxes[i], image_size) for i in range(C)]).clamp(0, 1)
-    msks = torch.stack([crop_resize(masks[i], boxes[i], image_size) for i in range(C)]).clamp(0, 1)
-    K = torch.as_tensor(K, dtype=torch.float64)
-    Kc = crop_resize_intrinsics(K, boxes.to(torch.float64), (image_size, image_size))
-    R64, t64 = torch.as_tensor(R, dtype=torch.float64), torch.as_tensor(t, dtype=torch.float64)
-    Rc, tc = canonicalize(R64, t64, degenerate="fallback")
-    return {
-        "images": imgs.float(),
-        "masks": msks.float(),
-        "K": Kc.float(),
-        "R": R64.float(),
-        "t": t64.float(),
-        "R_canonical": Rc.float(),
-        "t_canonical": tc.float(),
-        "boxes": boxes.float(),
-    }
 
 
 class _Sampler:
@@ -395,7 +276,7 @@ class CO3DDataset(_Sampler, torch.utils.data.Dataset):
         if self.load_depth:
             sample["depths"] = torch.stack(
                 [
-                    _crop_nearest(v[2], b, self.image_size)
+                    crop_nearest(v[2], b, self.image_size)
                     for v, b in zip(views, sample["boxes"].long(), strict=True)
                 ]
             )
@@ -406,20 +287,6 @@ class CO3DDataset(_Sampler, torch.utils.data.Dataset):
             frame_numbers=torch.tensor([r.frame_number for r in recs], dtype=torch.int64),
         )
         return sample
-
-
-def _crop_nearest(depth: torch.Tensor, box: torch.Tensor, size: int) -> torch.Tensor:
-    """Nearest-neighbour crop/resize (depths must not be blended across edges)."""
-    H, W = depth.shape[-2:]
-    x0, y0, x1, y1 = (int(v) for v in box)
-    centres = (torch.arange(size, dtype=torch.float64) + 0.5) * ((x1 - x0) / size)
-    xs = torch.floor(x0 + centres).long()
-    ys = torch.floor(
-        y0 + (torch.arange(size, dtype=torch.float64) + 0.5) * ((y1 - y0) / size)
-    ).long()
-    valid = (ys[:, None] >= 0) & (ys[:, None] < H) & (xs[None] >= 0) & (xs[None] < W)
-    out = depth[..., ys.clamp(0, H - 1)[:, None], xs.clamp(0, W - 1)[None]]
-    return torch.where(valid, out, torch.zeros_like(out))
 
 
 class OnTheFlyDataset(_Sampler, torch.utils.data.Dataset):

@@ -1,4 +1,4 @@
-"""Datasets: crops and intrinsics (exactly), sampling protocols, canonical frame, collate."""
+"""Datasets: exact crops in samples, sampling protocols, canonical frame, collate."""
 
 from __future__ import annotations
 
@@ -7,70 +7,16 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from sparsepose_lite.cameras import crop_resize_intrinsics, principal_ray_intersection, project
+from sparsepose_lite.cameras import principal_ray_intersection, project
 from sparsepose_lite.data.dataset import (
     CO3DDataset,
     OnTheFlyDataset,
     collate,
-    crop_resize,
     sample_frame_indices,
-    square_box,
 )
 from sparsepose_lite.data.generate import sequence_seed
 
 from . import fake_world
-
-# ----------------------------------------------------------------------------- crops
-
-
-def test_square_box_hand_worked():
-    m = torch.zeros(30, 50)
-    m[10:20, 20:40] = 1  # 20 wide, 10 high, centre (30, 15)
-    assert square_box(m, margin=0.1).tolist() == [19, 4, 41, 26]  # side ceil(22.0) = 22
-
-
-@pytest.mark.parametrize(
-    "box, size", [((5, 3, 29, 27), 12), ((5, 3, 29, 27), 40), ((-6, -4, 30, 32), 18)]
-)
-def test_crop_content_matches_crop_intrinsics(box, size):
-    # a linear ramp I(u, v) = 0.01 u + 0.02 v + 0.1 sampled at OpenCV pixel centres; after the
-    # crop, each output pixel must hold the ramp's value at the source point that the adjusted
-    # K says it shows (exact for bilinear resampling of a linear function, away from borders)
-    H, W = 32, 36
-    v, u = torch.meshgrid(
-        torch.arange(H, dtype=torch.float64), torch.arange(W, dtype=torch.float64), indexing="ij"
-    )
-    ramp = lambda uu, vv: 0.01 * uu + 0.02 * vv + 0.1
-    img = ramp(u, v)[None]
-    b = torch.tensor(box)
-    out = crop_resize(img.double(), b, size)[0].double()
-    K = torch.tensor([[50.0, 0, 17], [0, 50.0, 15], [0, 0, 1]], dtype=torch.float64)
-    Kc = crop_resize_intrinsics(K, b.double(), (size, size))
-    vv, uu = torch.meshgrid(
-        torch.arange(size, dtype=torch.float64),
-        torch.arange(size, dtype=torch.float64),
-        indexing="ij",
-    )
-    src = torch.stack([uu, vv, torch.ones_like(uu)], -1) @ (K @ torch.linalg.inv(Kc)).T
-    foot = (b[2] - b[0]).item() / size + 1  # footprint of the resampling filter in source pixels
-    lo_u, hi_u = (
-        max(0, b[0].item()) + foot,
-        min(W, b[2].item()) - 1 - foot,
-    )  # away from image and crop edges
-    lo_v, hi_v = max(0, b[1].item()) + foot, min(H, b[3].item()) - 1 - foot
-    inside = (
-        (src[..., 0] > lo_u) & (src[..., 0] < hi_u) & (src[..., 1] > lo_v) & (src[..., 1] < hi_v)
-    )
-    assert inside.sum() > 20
-    err = (out - ramp(src[..., 0], src[..., 1]))[inside].abs().max()
-    assert err < 1e-5
-
-
-def test_crop_pads_with_zeros_outside_the_image():
-    img = torch.ones(1, 10, 10)
-    out = crop_resize(img, torch.tensor([-10, 0, 10, 20]), 20)  # left half and bottom half outside
-    assert out[0, :10, :10].max() == 0 and out[0, 10:, :].max() == 0
-    assert torch.allclose(out[0, :10, 10:], torch.ones(10, 10))
 
 
 def _sphere(category: str, seed: int, index: int, frames: int, size: int):
