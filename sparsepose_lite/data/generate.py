@@ -15,164 +15,70 @@ Guarantees:
 * Same arguments, same bytes: each sequence's seed is a hash of ``(seed, category, index)``,
   PNG and gzip carry no timestamps, JSON keys are sorted, and rendering runs on one thread
   per worker.
-* Interrupting is safe: a sequence is written into a temporary folder that is renamed into
-  place when complete (its ``sequence_part.json`` is the done marker), so a rerun skips
-  finished sequences and redoes the rest. The category annotations are rebuilt from those
-  parts at the end, each written atomically. They index every finished sequence of the root:
-  a rerun that asks for fewer sequences per category (``reproduce --quick`` on a root that
-  ``--full`` filled) keeps the others listed.
+* Interrupting is safe, and quick: a sequence is written into a temporary folder that is
+  renamed into place when complete (its ``sequence_part.json`` is the done marker). On Ctrl-C
+  (SIGINT) the workers, which ignore it themselves, are stopped at once, without finishing the
+  sequences they were rendering; the next run removes their temporary folders.
+* A rerun checks what it skips: the part file records the size and SHA-256 of each file of its
+  sequence, and a finished sequence with a missing, truncated or altered file is rendered again
+  (one line on stderr says which file). The rest are skipped, the unfinished ones done. The
+  category annotations are rebuilt from the parts at the end, each written atomically. They
+  index every finished sequence of the root: a rerun that asks for fewer sequences per category
+  (``reproduce --quick`` on a root that ``--full`` filled) keeps the others listed.
 * Fast: sequences are rendered and encoded by a pool of worker processes (``--workers``).
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
+import contextlib
+import inspect
 import os
 import shutil
+import signal
+import sys
+import threading
 import time
 from pathlib import Path
 
-import numpy as np
-
+from . import sequence_writer
 from .co3d import (
     FRAME_ANNOTATIONS,
     SEQUENCE_ANNOTATIONS,
     SET_LISTS_DIR,
-    dumps_json,
-    encode_depth,
-    encode_image,
-    encode_mask,
-    frame_relpaths,
-    make_frame_annotation,
-    make_sequence_annotation,
     read_json,
     write_jgz,
     write_json,
 )
+from .sequence_writer import (  # the sequence-level names, importable from here as before
+    _TMP_PREFIX,
+    PART_FILE,
+    check_sequence,
+    sequence_name,
+    sequence_seed,
+    write_sequence,
+)
 
-PART_FILE = "sequence_part.json"  # inside a sequence folder; written last = done marker
+__all__ = [
+    "generate",
+    "write_category_annotations",
+    "configure_parser",
+    "main",
+    "SUBSET_NAME",
+    "FORMAT_VERSION",
+    "PART_FILE",
+    "sequence_seed",
+    "sequence_name",
+    "check_sequence",
+    "write_sequence",
+]
+
 SUBSET_NAME = "synthetic"  # set_lists/set_lists_synthetic.json
-FPS = 30.0  # frame_timestamp = frame index / FPS
 FORMAT_VERSION = 1
-_TMP_PREFIX = ".tmp-"
+_SAY_AT_MOST = 5  # finished sequences that fail their check named one by one
 
 
-def sequence_seed(seed: int, category: str, index: int) -> int:
-    """The world seed of sequence ``index`` of ``category``: a stable hash, in ``[0, 2**31)``.
-
-    >>> sequence_seed(0, "mug", 3) == sequence_seed(0, "mug", 3) != sequence_seed(1, "mug", 3)
-    True
-    """
-    digest = hashlib.sha256(f"sparsepose-lite/{seed}/{category}/{index}".encode()).digest()
-    return int.from_bytes(digest[:4], "little") & 0x7FFFFFFF
-
-
-def sequence_name(category: str, index: int, seed: int) -> str:
-    """Sequence folder name; unique across categories and seeds, as CO3D's are."""
-    return f"{category}_s{seed}_{index:04d}"
-
-
-def _world():
-    import sparsepose_lite.world as world
-
-    return world
-
-
-def _to_uint8_hwc(rgb) -> np.ndarray:
-    """``(3, H, W)`` float [0, 1] tensor -> uint8 ``(H, W, 3)``."""
-    a = rgb.detach().cpu().clamp(0, 1).permute(1, 2, 0).numpy()
-    return np.round(a * 255.0).astype(np.uint8)
-
-
-def write_sequence(
-    out: str | os.PathLike,
-    category: str,
-    index: int,
-    seed: int,
-    frames: int,
-    image_size: int,
-    image_format: str = "png",
-    background: str = "world",
-    chunk: int = 25,
-) -> str:
-    """Render one sequence and write it atomically; return its name (skip if already done)."""
-    import torch
-
-    from sparsepose_lite.camera_conversions import pytorch3d_from_opencv
-
-    out = Path(out)
-    name = sequence_name(category, index, seed)
-    final = out / category / name
-    if (final / PART_FILE).is_file():
-        return name
-    if final.exists():  # a folder without its done marker is not ours to trust: redo it
-        shutil.rmtree(final)
-    tmp = out / category / f"{_TMP_PREFIX}{name}-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    for sub in ("images", "masks", "depths", "depth_masks"):
-        (tmp / sub).mkdir(parents=True)
-
-    seq = _world().make_sequence(
-        category,
-        sequence_seed(seed, category, index),
-        n_frames=frames,
-        image_size=image_size,
-        background=background,
-    )
-    K, R, t = seq.orbit.K, seq.orbit.R, seq.orbit.t
-    n = K.shape[0]
-    Rp, Tp, fp, pp = pytorch3d_from_opencv(
-        K.double(), R.double(), t.double(), (image_size, image_size), "ndc_isotropic"
-    )
-    annots = []
-    for start in range(0, n, chunk):
-        idx = list(range(start, min(n, start + chunk)))
-        with torch.no_grad():
-            r = seq.render(idx)
-        if tuple(r["rgb"].shape[-2:]) != (image_size, image_size):  # the cameras assume this size
-            raise ValueError(
-                f"the world rendered {tuple(r['rgb'].shape[-2:])}, not {image_size}x{image_size}"
-            )
-        for j, i in enumerate(idx):
-            num = i + 1  # CO3D's files start at frame000001
-            rel = frame_relpaths(category, name, num, image_format)
-            rgb = _to_uint8_hwc(r["rgb"][j])
-            mask = r["mask"][j, 0].cpu().numpy().astype(np.float32)
-            depth = r["depth"][j, 0].cpu().numpy().astype(np.float32)
-            valid = np.isfinite(depth) & (depth > 0)
-            for key, data in (
-                ("image", encode_image(rgb, image_format)),
-                ("mask", encode_mask(mask)),
-                ("depth", encode_depth(depth, 1.0)),
-                ("depth_mask", encode_mask(valid)),
-            ):
-                (tmp / Path(rel[key]).relative_to(f"{category}/{name}")).write_bytes(data)
-            mass = float(np.round(np.clip(mask, 0, 1) * 255.0).sum() / 255.0)
-            annots.append(
-                make_frame_annotation(
-                    name,
-                    num,
-                    i / FPS,
-                    rel["image"],
-                    (rgb.shape[0], rgb.shape[1]),
-                    Rp[i],
-                    Tp[i],
-                    fp[i],
-                    pp[i],
-                    "ndc_isotropic",
-                    mask_path=rel["mask"],
-                    mask_mass=mass,
-                    depth_path=rel["depth"],
-                    depth_scale_adjustment=1.0,
-                    depth_mask_path=rel["depth_mask"],
-                )
-            )
-    part = {"sequence": make_sequence_annotation(name, category, 1.0), "frames": annots}
-    (tmp / PART_FILE).write_bytes(dumps_json(part))
-    os.replace(tmp, final)  # atomic: the sequence appears complete or not at all
-    return name
+# ----------------------------------------------------------------------------- the worker pool
 
 
 def _mp_context():
@@ -196,23 +102,88 @@ def _prewarm(category: str, image_size: int, background: str) -> None:
     torch.set_num_threads(1)
     try:
         with torch.no_grad():
-            seq = _world().make_sequence(category, 0, n_frames=2, image_size=image_size,
-                                         background=background)  # fmt: skip
+            world = sequence_writer._world()
+            seq = world.make_sequence(category, 0, 2, image_size=image_size, background=background)
             seq.render([0])
-            pytorch3d_from_opencv(seq.orbit.K.double(), seq.orbit.R.double(),
-                                  seq.orbit.t.double(), (image_size, image_size))  # fmt: skip
+            K, R, t = (x.double() for x in (seq.orbit.K, seq.orbit.R, seq.orbit.t))
+            pytorch3d_from_opencv(K, R, t, (image_size, image_size))
     finally:
         torch.set_num_threads(threads)
 
 
+@contextlib.contextmanager
+def _sigint_held():
+    """Hold SIGINT back (pending, not lost) in this thread while worker processes are forked,
+    so that none starts with Python's KeyboardInterrupt handler; they inherit the block."""
+    held = hasattr(signal, "pthread_sigmask")
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if held else None
+    try:
+        yield
+    finally:
+        if held:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def _worker_init() -> None:
+    """Each worker ignores SIGINT (a Ctrl-C reaches the whole process group: the main process
+    alone handles it, by stopping the workers) and computes on one torch thread."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     import torch
 
     torch.set_num_threads(1)
 
 
+def _stop_workers(pool) -> None:
+    """End the workers now (SIGTERM), without waiting for the sequences they are rendering;
+    their temporary folders are removed at the next start. A second Ctrl-C cannot cut this
+    short (in the main thread, where signals are handled)."""
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        pool.terminate()
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
+
+
 def _write_sequence_task(kwargs: dict) -> tuple[str, str]:
     return kwargs["category"], write_sequence(**kwargs)
+
+
+def _run_tasks(tasks: list[dict], workers: int, bar) -> None:
+    """Write the sequences of ``tasks`` (``write_sequence`` arguments), in ``workers`` processes."""
+    if workers <= 1 or len(tasks) <= 1:
+        import torch
+
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # same arithmetic as in the workers: same bytes
+        try:
+            for task in tasks:
+                write_sequence(**task)
+                bar.update(1)
+        finally:
+            torch.set_num_threads(threads)
+        return
+    ctx = _mp_context()
+    if ctx.get_start_method() == "fork":
+        _prewarm(tasks[0]["category"], tasks[0]["image_size"], tasks[0]["background"])
+    pool = None
+    try:
+        with _sigint_held():
+            pool = ctx.Pool(min(workers, len(tasks)), initializer=_worker_init)
+        for _ in pool.imap_unordered(_write_sequence_task, tasks):
+            bar.update(1)
+    except BaseException:  # Ctrl-C or a failed sequence: stop now, keep what is finished
+        if pool is not None:
+            _stop_workers(pool)
+        raise
+    pool.close()
+    pool.join()
+
+
+# ----------------------------------------------------------------------------- a dataset root
 
 
 def write_category_annotations(
@@ -235,6 +206,73 @@ def write_category_annotations(
     return len(frames)
 
 
+def _split_categories(world, split: str, categories: list[str] | None) -> list[str]:
+    """The categories to write: ``categories`` (checked to belong to ``split``) or all of it."""
+    split_cats = {"train": list(world.TRAIN_CATEGORIES), "test": list(world.TEST_CATEGORIES)}
+    if split not in split_cats:
+        raise ValueError(f"--split must be 'train' or 'test', got {split!r}")
+    cats = list(categories) if categories else split_cats[split]
+    unknown = [c for c in cats if c not in split_cats[split]]
+    if unknown:
+        raise ValueError(
+            f"categories {unknown} are not {split} categories; those are: {split_cats[split]}"
+        )
+    return cats
+
+
+def _check_positive(**counts: int) -> None:
+    """Raise ``ValueError`` naming the option of any count below 1."""
+    for name, v in counts.items():
+        if v < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be positive, got {v}")
+
+
+def _remove_leftovers(out: Path, cats: list[str]) -> None:
+    """Remove the temporary folders an interrupted run left behind."""
+    for c in cats:
+        cdir = out / c
+        if cdir.is_dir():
+            for p in cdir.iterdir():
+                if p.name.startswith(_TMP_PREFIX) and p.is_dir():
+                    shutil.rmtree(p)
+
+
+def _plan(out: Path, cats: list[str], per_category: int, **task) -> tuple[list[dict], int, int]:
+    """The ``write_sequence`` tasks still to do, the number of intact finished sequences, and
+    how many of the tasks rewrite a finished sequence that fails its check (said on stderr, one
+    line a sequence, the first :data:`_SAY_AT_MOST` of them)."""
+    tasks, done, rewrite = [], 0, 0
+    for c in cats:
+        for i in range(per_category):
+            folder = out / c / sequence_name(c, i, task["seed"])
+            if (folder / PART_FILE).is_file():
+                problem = check_sequence(folder)
+                if problem is None:
+                    done += 1
+                    continue
+                rewrite += 1
+                if rewrite <= _SAY_AT_MOST:
+                    print(f"{folder}: {problem}; rendering the sequence again", file=sys.stderr)
+            tasks.append(dict(out=str(out), category=c, index=i, **task))
+    if rewrite > _SAY_AT_MOST:
+        print(f"... {rewrite} finished sequences in all failed their check", file=sys.stderr)
+    return tasks, done, rewrite
+
+
+def _index_categories(out: Path, cats: list[str], per_category: int, seed: int, split: str):
+    """Rebuild each category's annotations; return ``(sequences, frames)`` indexed."""
+    n_sequences, n_frames = 0, 0
+    for c in cats:
+        names = [sequence_name(c, i, seed) for i in range(per_category)]
+        # finished sequences of an earlier, larger run stay indexed: asking for fewer never
+        # hides sequences the root already holds
+        while (out / c / sequence_name(c, len(names), seed) / PART_FILE).is_file():
+            names.append(sequence_name(c, len(names), seed))
+        n_frames += write_category_annotations(out, c, names, split)
+        n_sequences += len(names)
+    return n_sequences, n_frames
+
+
 def generate(
     out: str | os.PathLike,
     split: str = "train",
@@ -252,27 +290,16 @@ def generate(
 
     Returns:
         a summary dict: ``sequences``, ``frames``, ``written`` (sequences rendered by this
-        call), ``seconds``.
+        call), ``rewritten`` (of those, finished ones whose files failed their check),
+        ``seconds``.
     """
     from tqdm import tqdm
 
-    world = _world()
-    split_cats = {"train": list(world.TRAIN_CATEGORIES), "test": list(world.TEST_CATEGORIES)}
-    if split not in split_cats:
-        raise ValueError(f"--split must be 'train' or 'test', got {split!r}")
-    cats = list(categories) if categories else split_cats[split]
-    unknown = [c for c in cats if c not in split_cats[split]]
-    if unknown:
-        raise ValueError(
-            f"categories {unknown} are not {split} categories; those are: {split_cats[split]}"
-        )
-    for name, v in (
-        ("--sequences-per-category", sequences_per_category),
-        ("--frames", frames),
-        ("--image-size", image_size),
-    ):
-        if v < 1:
-            raise ValueError(f"{name} must be positive, got {v}")
+    world = sequence_writer._world()
+    cats = _split_categories(world, split, categories)
+    _check_positive(
+        sequences_per_category=sequences_per_category, frames=frames, image_size=image_size
+    )
     backgrounds = tuple(getattr(world, "BACKGROUNDS", (background,)))
     if background not in backgrounds:
         raise ValueError(f"--background must be one of {backgrounds}, got {background!r}")
@@ -302,86 +329,65 @@ def generate(
     else:
         write_json(manifest, settings)
 
-    for c in cats:  # leftovers of an interrupted run
-        cdir = out / c
-        if cdir.is_dir():
-            for p in cdir.iterdir():
-                if p.name.startswith(_TMP_PREFIX) and p.is_dir():
-                    shutil.rmtree(p)
-
-    tasks, done = [], 0
-    for c in cats:
-        for i in range(sequences_per_category):
-            if (out / c / sequence_name(c, i, seed) / PART_FILE).is_file():
-                done += 1
-            else:
-                tasks.append(
-                    dict(
-                        out=str(out),
-                        category=c,
-                        index=i,
-                        seed=seed,
-                        frames=frames,
-                        image_size=image_size,
-                        image_format=image_format,
-                        background=background,
-                    )
-                )
+    _remove_leftovers(out, cats)
+    task = dict(
+        seed=seed, frames=frames, image_size=image_size, image_format=image_format,
+        background=background,
+    )  # fmt: skip
+    tasks, done, rewritten = _plan(out, cats, sequences_per_category, **task)
     t0 = time.perf_counter()
     total = len(cats) * sequences_per_category
     bar = tqdm(
         total=total, initial=done, unit="seq", desc=f"generate {split}", disable=not progress
     )
     try:
-        if workers <= 1 or len(tasks) <= 1:
-            import torch
-
-            threads = torch.get_num_threads()
-            torch.set_num_threads(1)  # same arithmetic as in the workers: same bytes
-            try:
-                for task in tasks:
-                    write_sequence(**task)
-                    bar.update(1)
-            finally:
-                torch.set_num_threads(threads)
-        else:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-
-            ctx = _mp_context()
-            if ctx.get_start_method() == "fork":
-                _prewarm(tasks[0]["category"], image_size, background)
-
-            with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init) as pool:
-                futures = [pool.submit(_write_sequence_task, task) for task in tasks]
-                try:
-                    for fut in as_completed(futures):
-                        fut.result()
-                        bar.update(1)
-                except BaseException:
-                    for fut in futures:
-                        fut.cancel()
-                    raise
+        _run_tasks(tasks, workers, bar)
     finally:
         bar.close()
-
-    n_frames, total = 0, 0
-    for c in cats:
-        names = [sequence_name(c, i, seed) for i in range(sequences_per_category)]
-        # finished sequences of an earlier, larger run stay indexed: asking for fewer never
-        # hides sequences the root already holds
-        while (out / c / sequence_name(c, len(names), seed) / PART_FILE).is_file():
-            names.append(sequence_name(c, len(names), seed))
-        n_frames += write_category_annotations(out, c, names, split)
-        total += len(names)
+    n_sequences, n_frames = _index_categories(out, cats, sequences_per_category, seed, split)
     return {
-        "sequences": total,
+        "sequences": n_sequences,
         "frames": n_frames,
         "written": len(tasks),
+        "rewritten": rewritten,
         "seconds": time.perf_counter() - t0,
     }
 
 
+# ----------------------------------------------------------------------------- the command
+
+
+_DEFAULTS_EPILOG = "(what the defaults make)"  # the epilog, written when help is shown
+
+
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Writes what the defaults amount to only when help is shown: it needs the world's
+    category lists, whose import (torch) is too slow for every start of the CLI."""
+
+    def add_text(self, text):
+        super().add_text(_what_the_defaults_make() if text is _DEFAULTS_EPILOG else text)
+
+
+def _what_the_defaults_make() -> str:
+    world = sequence_writer._world()
+    d = {k: p.default for k, p in inspect.signature(generate).parameters.items()}
+    n, f, s = d["sequences_per_category"], d["frames"], d["image_size"]
+    lines = [f"With the defaults ({n} sequences x {f} frames at {s} x {s} per category):"]
+    for split, cats in (("train", world.TRAIN_CATEGORIES), ("test", world.TEST_CATEGORIES)):
+        lines.append(
+            f"  --split {split}: {len(cats)} categories x {n} x {f} = "
+            f"{len(cats) * n * f:,} frames of {s} x {s}"
+        )
+    lines.append(
+        "A small set to start with: --sequences-per-category 1 --frames 10 --image-size 64"
+    )
+    return "\n".join(lines)
+
+
 def configure_parser(parser: argparse.ArgumentParser) -> None:
+    d = {k: p.default for k, p in inspect.signature(generate).parameters.items()}
+    parser.formatter_class = _HelpFormatter
+    parser.epilog = _DEFAULTS_EPILOG
     parser.add_argument(
         "--out",
         required=True,
@@ -393,24 +399,33 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         choices=("train", "test"),
         help="train or held-out test categories",
     )
-    parser.add_argument("--sequences-per-category", type=int, default=10, metavar="N")
+    for flag, meta, what in (
+        ("--sequences-per-category", "N", "sequences per category"),
+        ("--frames", "F", "frames per sequence"),
+        ("--image-size", "S", "square image side in pixels"),
+        ("--seed", "K", "base seed of every sequence's world"),
+        ("--workers", "W", "render and encode processes"),
+    ):
+        default = d[flag[2:].replace("-", "_")]
+        parser.add_argument(flag, type=int, default=default, metavar=meta,
+                            help=f"{what} (default: %(default)s)")  # fmt: skip
     parser.add_argument(
-        "--frames", type=int, default=100, metavar="F", help="frames per sequence (default 100)"
+        "--categories",
+        nargs="+",
+        default=d["categories"],
+        help="a subset of the split's categories (default: all of them)",
     )
     parser.add_argument(
-        "--image-size", type=int, default=128, metavar="S", help="square image side in pixels"
-    )
-    parser.add_argument("--seed", type=int, default=0, metavar="K")
-    parser.add_argument(
-        "--categories", nargs="+", default=None, help="a subset of the split's categories"
-    )
-    parser.add_argument(
-        "--image-format", choices=("png", "jpg"), default="png", help="png is exact (default)"
+        "--image-format",
+        choices=("png", "jpg"),
+        default=d["image_format"],
+        help="png is exact, jpg smaller (default: %(default)s)",
     )
     parser.add_argument(
-        "--background", default="world", help="surroundings passed to the world (default: world)"
+        "--background",
+        default=d["background"],
+        help="surroundings passed to the world (default: %(default)s)",
     )
-    parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -430,8 +445,9 @@ def main(args: argparse.Namespace) -> int:
     )
     s = summary["seconds"]
     rate = summary["written"] * args.frames / s if s > 0 and summary["written"] else 0.0
+    again = f", {summary['rewritten']} of them rewritten" if summary["rewritten"] else ""
     print(
         f"{args.out}: {summary['sequences']} sequences, {summary['frames']} frames "
-        f"({summary['written']} sequences written now, {s:.1f} s, {rate:.0f} images/s)"
+        f"({summary['written']} sequences written now{again}, {s:.1f} s, {rate:.0f} images/s)"
     )
     return 0

@@ -7,6 +7,7 @@ import torch
 
 from sparsepose_lite.data import dataset as dataset_mod
 from sparsepose_lite.data import generate as generate_mod
+from sparsepose_lite.data import sequence_writer
 
 from . import fake_world
 
@@ -16,7 +17,7 @@ torch.set_num_threads(1)
 @pytest.fixture
 def fake(monkeypatch):
     """Point the generator and the on-the-fly dataset at the analytic fake world."""
-    monkeypatch.setattr(generate_mod, "_world", lambda: fake_world)
+    monkeypatch.setattr(sequence_writer, "_world", lambda: fake_world)
     monkeypatch.setattr(dataset_mod, "_world", lambda: fake_world)
     return fake_world
 
@@ -25,8 +26,8 @@ def fake(monkeypatch):
 def fake_root(tmp_path_factory) -> Path:
     """A small CO3D-format root written by ``generate`` from the fake world (train + test)."""
     root = tmp_path_factory.mktemp("co3d_fake")
-    old = generate_mod._world
-    generate_mod._world = lambda: fake_world
+    old = sequence_writer._world
+    sequence_writer._world = lambda: fake_world
     try:
         for split in ("train", "test"):
             generate_mod.generate(
@@ -40,5 +41,5 @@ def fake_root(tmp_path_factory) -> Path:
                 progress=False,
             )
     finally:
-        generate_mod._world = old
+        sequence_writer._world = old
     return root

@@ -1,9 +1,15 @@
-"""``generate``: layout, exact ground truth, reproducible bytes, resume after interruption."""
+"""``generate``: layout, exact ground truth, reproducible bytes, resume after interruption, the
+check of finished sequences, Ctrl-C, the help."""
 
 from __future__ import annotations
 
 import hashlib
 import os
+import re
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +18,7 @@ import torch
 
 from sparsepose_lite import cli
 from sparsepose_lite.cameras import project
-from sparsepose_lite.data import co3d
+from sparsepose_lite.data import co3d, sequence_writer
 from sparsepose_lite.data import generate as gen
 
 from . import dot_world
@@ -83,7 +89,7 @@ def test_written_cameras_put_known_points_where_the_world_drew_them(tmp_path, mo
     # own projection of each dot (its NDC, then its rasterizer's pixel grid, by hand) from the
     # written annotation lands on the centroid of the dot's pixels in the written mask, and so
     # does the OpenCV camera the loader reads back
-    monkeypatch.setattr(gen, "_world", lambda: dot_world)
+    monkeypatch.setattr(sequence_writer, "_world", lambda: dot_world)
     _run(tmp_path, sequences_per_category=1, frames=3, image_size=64)
     (s,) = co3d.load_category(tmp_path, "dots")
     entries = co3d.read_jgz(tmp_path / "dots" / co3d.FRAME_ANNOTATIONS)
@@ -179,6 +185,64 @@ def test_interrupted_run_resumes(fake, tmp_path, monkeypatch):
     assert tree_digest(out) == tree_digest(tmp_path / "ref")  # the resumed set equals a clean one
 
 
+@pytest.mark.parametrize("damage", ["altered", "truncated", "missing", "no record"])
+def test_rerun_restores_a_damaged_finished_sequence(fake, tmp_path, capsys, damage):
+    _run(tmp_path)
+    before = tree_digest(tmp_path)
+    seq_dir = tmp_path / "ball" / gen.sequence_name("ball", 1, 5)
+    png = seq_dir / "images" / "frame000003.png"
+    data = png.read_bytes()
+    if damage == "altered":  # one byte of the image data, same size
+        png.write_bytes(data[:60] + bytes([data[60] ^ 0xFF]) + data[61:])
+    elif damage == "truncated":
+        png.write_bytes(data[: len(data) // 2])
+    elif damage == "missing":
+        png.unlink()
+    else:  # a part file that records no files (as written before it did)
+        part = co3d.read_json(seq_dir / gen.PART_FILE)
+        co3d.write_json(seq_dir / gen.PART_FILE, {k: v for k, v in part.items() if k != "files"})
+    assert gen.check_sequence(seq_dir) is not None
+    capsys.readouterr()
+    summary = _run(tmp_path)
+    assert summary["written"] == 1 and summary["rewritten"] == 1
+    assert png.read_bytes() == data and tree_digest(tmp_path) == before  # byte-identical again
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert str(seq_dir) in line and "rendering the sequence again" in line
+    if damage != "no record":
+        assert "images/frame000003.png" in line
+    assert _run(tmp_path)["written"] == 0  # and now it passes its check
+
+
+def test_many_damaged_sequences_are_named_five_at_most(fake, tmp_path, capsys):
+    _run(tmp_path, sequences_per_category=4, frames=2)  # 8 sequences
+    for part in tmp_path.glob(f"*/*/{gen.PART_FILE}"):
+        part.write_bytes(b"{")  # unreadable
+    capsys.readouterr()
+    assert _run(tmp_path, sequences_per_category=4, frames=2)["rewritten"] == 8
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 6 and all("is unreadable" in x for x in lines[:5])
+    assert lines[5] == "... 8 finished sequences in all failed their check"
+
+
+def test_check_sequence_reads_the_record(fake, tmp_path):
+    _run(tmp_path, sequences_per_category=1, frames=2)
+    seq_dir = tmp_path / "ball" / gen.sequence_name("ball", 0, 5)
+    record = co3d.read_json(seq_dir / gen.PART_FILE)["files"]
+    assert len(record) == 2 * 4  # image, mask, depth, depth mask of each frame
+    mask = seq_dir / "masks" / "frame000002.png"
+    assert record["masks/frame000002.png"] == {
+        "bytes": mask.stat().st_size,
+        "sha256": hashlib.sha256(mask.read_bytes()).hexdigest(),
+    }
+    assert gen.check_sequence(seq_dir) is None
+    assert "unfinished" in gen.check_sequence(tmp_path / "ball" / "no_such_sequence")
+    mask.write_bytes(mask.read_bytes() + b"\0")
+    assert gen.check_sequence(seq_dir) == (
+        f"masks/frame000002.png has {record['masks/frame000002.png']['bytes'] + 1} bytes, "
+        f"not the {record['masks/frame000002.png']['bytes']} recorded"
+    )
+
+
 def test_asking_for_fewer_keeps_the_finished_sequences_indexed(fake, tmp_path):
     # regression: `reproduce --quick` (1 per category) after `--full` (13) rebuilt the
     # annotations from the first sequence only, and the other 12 vanished from the index
@@ -235,6 +299,22 @@ def test_cli_generate(fake, tmp_path, capsys):
     assert rc == 2 and "--frames must be positive" in capsys.readouterr().err
 
 
+def test_help_shows_the_defaults_and_what_they_make(fake, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["generate", "--help"])
+    assert exit_.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
+    options = {"--sequences-per-category N": 10, "--frames F": 100, "--image-size S": 128,
+               "--seed K": 0, "--categories CATEGORIES [CATEGORIES ...]": "all of them",
+               "--image-format {png,jpg}": "png", "--background BACKGROUND": "world",
+               "--workers W": 2}  # fmt: skip
+    for option, default in options.items():  # each option's own help ends with its default
+        assert re.search(re.escape(option) + rf" [^-]*\(default: {default}\)", text), option
+    # the fake world has 2 train categories and 1 test category
+    assert "--split train: 2 categories x 10 x 100 = 2,000 frames of 128 x 128" in text
+    assert "--split test: 1 categories x 10 x 100 = 1,000 frames of 128 x 128" in text
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not real_world_available(), reason="sparsepose_lite.world not available yet")
 def test_real_world_workers_give_identical_bytes(tmp_path):
@@ -254,3 +334,45 @@ def test_real_world_workers_give_identical_bytes(tmp_path):
     gen.generate(tmp_path / "two", workers=2, **kw)
     assert tree_digest(tmp_path / "one") == tree_digest(tmp_path / "two")
     assert os.path.getsize(tmp_path / "one" / cats[0] / co3d.FRAME_ANNOTATIONS) > 0
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not real_world_available(), reason="sparsepose_lite.world not available")
+def test_ctrl_c_ends_the_run_at_once_every_time_and_a_rerun_completes_it(tmp_path):
+    # the real command, 2 workers; SIGINT to its whole process group (as Ctrl-C and `timeout -s
+    # INT` send it) as soon as a sequence is done: it exits with 130 within 10 s, workers and
+    # all, 5 times in a row; the rerun completes the root, equal to an uninterrupted run
+    out = tmp_path / "run"
+    job = dict(split="train", categories=["mug", "chair"], sequences_per_category=10, frames=20,
+               image_size=32, seed=0, background="plain")  # fmt: skip
+    argv = [sys.executable, "-m", "sparsepose_lite.cli", "generate", "--out", str(out),
+            "--split", "train", "--categories", "mug", "chair", "--sequences-per-category", "10",
+            "--frames", "20", "--image-size", "32", "--background", "plain", "--workers", "2",
+            "--quiet"]  # fmt: skip
+    n_done = lambda: len(list(out.glob(f"*/*/{gen.PART_FILE}")))
+    left_running = 0
+    for _ in range(5):
+        before = n_done()
+        proc = subprocess.Popen(argv, start_new_session=True, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 60
+        while n_done() == before and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert proc.poll() is None and n_done() > before, "no sequence was finished in 60 s"
+        os.killpg(proc.pid, signal.SIGINT)
+        t0 = time.monotonic()
+        rc = proc.wait(timeout=10)
+        while time.monotonic() - t0 < 10:  # no worker outlives the run
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+        else:
+            raise AssertionError("worker processes still running 10 s after Ctrl-C")
+        assert rc == 130 and "interrupted; finished work is kept" in proc.stderr.read()
+        left_running += len(list(out.glob("*/.tmp-*")))  # a sequence it did not wait for
+    assert left_running > 0 and n_done() < 20
+    summary = gen.generate(out, workers=2, progress=False, **job)
+    assert summary["sequences"] == 20 and not list(out.glob("*/.tmp-*"))
+    gen.generate(tmp_path / "ref", workers=2, progress=False, **job)
+    assert tree_digest(out) == tree_digest(tmp_path / "ref")
