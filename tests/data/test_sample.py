@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 import pytest
@@ -17,16 +18,26 @@ SAMPLE = Path(__file__).resolve().parents[2] / "data" / "synthetic" / "sample"
 pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="no committed sample")
 
 
-def test_sample_is_small_and_loads():
-    total = sum(p.stat().st_size for p in SAMPLE.rglob("*") if p.is_file())
-    assert total <= 5 * 2**20 * 0.999, f"sample is {total / 2**20:.2f} MiB"
-    for split, per_cat in (("train", 1), ("test", 2)):
+def test_sample_keeps_its_size_promise():
+    # data/synthetic/README.md promises at most 5 MB: in bytes, and on disk, where every file
+    # and folder takes whole 4 KiB blocks (what `du` counts on most file systems)
+    files = [os.path.join(d, f) for d, _, names in os.walk(SAMPLE) for f in names]
+    folders = [d for d, _, _ in os.walk(SAMPLE)]
+    size = sum(os.path.getsize(f) for f in files)
+    assert size < 5_000_000, f"sample is {size:,} bytes"
+    blocks = sum(-(-os.path.getsize(f) // 4096) for f in files) + len(folders)
+    assert blocks * 4096 < 5 * 2**20, f"sample takes {blocks * 4 / 1024:.2f} MiB in 4 KiB blocks"
+
+
+def test_sample_loads():
+    for split in ("train", "test"):
         settings = co3d.read_json(SAMPLE / f"generate_{split}.json")
-        assert settings["frames"] == 10 and settings["image_size"] == 64 and settings["seed"] == 0
+        assert settings["frames"] == 9 and settings["image_size"] == 64 and settings["seed"] == 0
         ds = CO3DDataset(SAMPLE, num_views=9, image_size=32, mode="eval", subset_name="synthetic",
                          splits=(split,))  # fmt: skip
         cats = {s.category for s in ds.sequences}
-        assert len(ds) == per_cat * len(cats) and all(len(s) == 10 for s in ds.sequences)
+        assert len(cats) == {"train": 16, "test": 8}[split]  # every category of the split ...
+        assert len(ds) == len(cats) and all(len(s) == 9 for s in ds.sequences)  # ... once
         assert ds[0]["images"].shape == (9, 3, 32, 32)
 
 
