@@ -61,7 +61,7 @@ def test_frame_index_checks():
 
 
 def test_views_have_features_for_sift():
-    """Textures rich enough for SIFT: the classical baselines (COLMAP, OpenCV) match it."""
+    """Textures rich enough for SIFT: the classical baseline needs them (DESIGN.md)."""
     cv2 = pytest.importorskip("cv2")
     counts = []
     for i, cat in enumerate(("chair", "car", "couch", "mug")):
