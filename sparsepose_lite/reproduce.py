@@ -12,8 +12,9 @@ Steps (each resumes where an interrupted run stopped):
    test``: held-out categories, 100-frame orbits at 128 px, seed 0; an existing root keeps its
    own settings and is only completed).
 2. **Evaluation** (``sparsepose-lite evaluate``) of the checkpoint (``sparsepose`` and its
-   initial estimate ``init``) and the baselines (``identity``, ``random``, ``opencv``, and
-   ``colmap`` when pycolmap is installed) into ``OUT/eval``.
+   initial estimate ``init``) and the baselines (``identity``, ``random``, ``opencv``,
+   ``colmap``) into ``OUT/eval``. A baseline whose library is not installed is skipped, with
+   one line saying so, and the report lists it.
 3. **Ablations** (``--full`` only): :func:`sparsepose_lite.train.train` once per switch of
    :data:`sparsepose_lite.figures.ABLATIONS` with the *same budget*: the run config the
    checkpoint was trained with (its ``run_config``; the ``quick`` preset if it has none) --
@@ -77,6 +78,8 @@ class Plan:
         ablations: train and evaluate the ablations.
         ablation_steps: steps of every ablation run (``None``: the checkpoint's budget).
         seed: the evaluation seed.
+        not_installed: ``{method: why}`` for the methods skipped because their library is
+            not installed (filled in by :func:`reproduce`).
     """
 
     mode: str
@@ -94,6 +97,7 @@ class Plan:
     ablations: bool = False
     ablation_steps: int | None = None
     seed: int = 0
+    not_installed: dict[str, str] = field(default_factory=dict)
 
     def describe(self) -> str:
         """The plan as markdown bullet points."""
@@ -104,6 +108,7 @@ class Plan:
             f"- evaluation: {self.sequences} sequence(s) per category, C = "
             f"{', '.join(map(str, self.views))}, seed {self.seed}",
             f"- methods: {', '.join(self.methods)}",
+            *[f"- not installed, skipped: {why}" for why in self.not_installed.values()],
             f"- checkpoint: `{self.checkpoint}`",
             f"- camera-centre figure: {self.pose_sequences} sequence(s) at C = "
             f"{', '.join(map(str, self.pose_views))}; LSTM-steps figure: "
@@ -126,12 +131,9 @@ class Plan:
 
 
 def default_methods(learned: bool = True) -> list[str]:
-    """The floors, OpenCV, COLMAP when pycolmap is installed, and the learned methods."""
-    import importlib.util
-
-    methods = ["identity", "random", "opencv"]
-    if importlib.util.find_spec("pycolmap") is not None:
-        methods.append("colmap")
+    """The floors, OpenCV, COLMAP and the learned methods (:func:`reproduce` skips the ones
+    this install cannot run)."""
+    methods = ["identity", "random", "opencv", "colmap"]
     if learned:
         methods += ["init", "sparsepose", "sparsepose-sync"]
     return methods
@@ -521,12 +523,19 @@ def reproduce(
 
     Raises:
         FileNotFoundError: the checkpoint is missing (the message says how to get one).
+        ValueError: an unknown method, or none of the methods is installed.
     """
-    from .baselines import method_info
+    from .baselines import method_info, usable_methods
     from .evaluate import evaluate
     from .figures import make_figures
 
     out = Path(out)
+    methods, not_installed = usable_methods(plan.methods)
+    for why in not_installed.values():
+        print(f"reproduce: skipped: {why}", flush=True)
+    if not methods:
+        raise ValueError(f"none of the methods {plan.methods} can run in this install")
+    plan = replace(plan, methods=methods, not_installed={**plan.not_installed, **not_installed})
     if any(method_info(m).needs_checkpoint for m in plan.methods) or plan.ablations:
         check_checkpoint(plan.checkpoint)
     command = command or "reproduce " + plan.mode
@@ -612,8 +621,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--methods",
         default=None,
-        help="comma-separated methods (default: identity,random,opencv,"
-        "colmap if installed,init,sparsepose,sparsepose-sync)",
+        help="comma-separated methods (default: identity,random,opencv,colmap,init,"
+        "sparsepose,sparsepose-sync; those not installed are skipped)",
     )
     parser.add_argument("--sequences", type=int, default=None, help="sequences per category")
     parser.add_argument("--views", default=None, help="numbers of views, e.g. 3-9 or 3,5,9")

@@ -9,12 +9,16 @@
 
 The learned methods (``sparsepose``, ``init``, ``sparsepose-sync``) register themselves from the
 model code.
-Importing this package is cheap: cv2 and pycolmap load only when their method is asked for.
+Importing this package is cheap: cv2 and pycolmap load only when their method is asked for;
+:func:`usable_methods` tells which methods this install can run (the ``opencv`` and
+``colmap`` extras are optional).
 """
 
 from .base import (
     LAZY_METHODS,
+    OPTIONAL_LIBRARIES,
     MethodInfo,
+    MethodUnavailable,
     PoseMethod,
     PoseProblem,
     PoseResult,
@@ -22,11 +26,14 @@ from .base import (
     get_method,
     method_info,
     register_method,
+    usable_methods,
 )
 
 __all__ = [
     "LAZY_METHODS",
+    "OPTIONAL_LIBRARIES",
     "MethodInfo",
+    "MethodUnavailable",
     "PoseMethod",
     "PoseProblem",
     "PoseResult",
@@ -34,4 +41,5 @@ __all__ = [
     "get_method",
     "method_info",
     "register_method",
+    "usable_methods",
 ]

@@ -43,6 +43,9 @@ __all__ = [
     "get_method",
     "method_info",
     "available_methods",
+    "MethodUnavailable",
+    "OPTIONAL_LIBRARIES",
+    "usable_methods",
 ]
 
 
@@ -225,11 +228,25 @@ def register_method(
     return deco
 
 
+#: The optional library of each classical baseline: ``name -> (module, extra)``, where the
+#: extra is the one of ``pip install 'sparsepose-lite[EXTRA]'`` that installs the module.
+OPTIONAL_LIBRARIES: dict[str, tuple[str, str]] = {
+    "opencv": ("cv2", "opencv"),
+    "colmap": ("pycolmap", "colmap"),
+}
+
+
+class MethodUnavailable(ValueError):
+    """A known method whose module, or a library it needs, is not installed."""
+
+
 def method_info(name: str) -> MethodInfo:
     """The registry entry of ``name`` (importing its module if it is a lazy built-in).
 
     Raises:
-        ValueError: unknown name, or its module is missing (names what to install).
+        MethodUnavailable: a built-in whose module or library is missing (names what to
+            install); a ``ValueError``.
+        ValueError: unknown name.
     """
     if name not in _REGISTRY and name in LAZY_METHODS:
         module = LAZY_METHODS[name]
@@ -237,14 +254,14 @@ def method_info(name: str) -> MethodInfo:
             importlib.import_module(module)
         except ModuleNotFoundError as err:
             if err.name and (module == err.name or module.startswith(err.name + ".")):
-                raise ValueError(
+                raise MethodUnavailable(
                     f"method {name!r} is not available in this install: its module "
                     f"{module} is missing"
                 ) from err
-            raise ValueError(
+            extra = {lib: e for lib, e in OPTIONAL_LIBRARIES.values()}.get(err.name or "")
+            raise MethodUnavailable(
                 f"method {name!r} needs the module {err.name!r}, which is not installed"
-                + (" (pip install 'sparsepose-lite[opencv]')" if err.name == "cv2" else "")
-                + (" (pip install 'sparsepose-lite[colmap]')" if err.name == "pycolmap" else "")
+                + (f" (pip install 'sparsepose-lite[{extra}]')" if extra else "")
             ) from err
     if name not in _REGISTRY:
         raise ValueError(f"unknown method {name!r}; known: {', '.join(available_methods())}")
@@ -274,3 +291,30 @@ def get_method(name: str, checkpoint: str | None = None, **options: Any) -> Pose
 def available_methods() -> list[str]:
     """Every registered or built-in name, sorted."""
     return sorted(set(_REGISTRY) | set(LAZY_METHODS))
+
+
+def usable_methods(names: list[str]) -> tuple[list[str], dict[str, str]]:
+    """Split ``names`` into the methods this install can run and those it cannot.
+
+    Args:
+        names: registry names.
+
+    Returns:
+        The usable names (in the given order) and ``{name: why}`` for each method whose module
+        or library is not installed (``why`` says what to install).
+
+    Raises:
+        ValueError: an unknown name (a typo is an error, not a method to skip).
+
+    >>> usable_methods(["identity", "random"])
+    (['identity', 'random'], {})
+    """
+    usable, missing = [], {}
+    for name in names:
+        try:
+            method_info(name)
+        except MethodUnavailable as err:
+            missing[name] = str(err)
+        else:
+            usable.append(name)
+    return usable, missing

@@ -1,0 +1,17 @@
+"""Collection settings for the whole suite (unit tests, docstring examples, notebooks).
+
+The modules of the optional baselines import their library (``cv2``, ``pycolmap``) at the
+top, so the docstring collector could not even import them without the ``opencv`` and
+``colmap`` extras: those modules are left out then. Their unit tests in ``tests/baselines``
+skip themselves, naming the missing module.
+"""
+
+import importlib.util
+
+from sparsepose_lite.baselines.base import LAZY_METHODS, OPTIONAL_LIBRARIES
+
+collect_ignore = [
+    LAZY_METHODS[method].replace(".", "/") + ".py"
+    for method, (module, _extra) in OPTIONAL_LIBRARIES.items()
+    if importlib.util.find_spec(module) is None
+]
