@@ -1,12 +1,16 @@
-"""Input checks shared by the geometry modules: shapes, finiteness, numpy -> torch.
+"""Input checks shared by the package: shapes, finiteness, numpy -> torch, output folders and
+files written by ``torch.save``.
 
 Every public geometry function validates its inputs here so that bad input fails with a
 message naming the argument, the expected shape and the received one -- never with an opaque
-error from deep inside torch.
+error from deep inside torch. The commands check their output folder here before any work.
 """
 
 from __future__ import annotations
 
+import os
+import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -69,3 +73,72 @@ def check_same_leading(
             f"{na} {tuple(a.shape)} and {nb} {tuple(b.shape)}: leading dimensions "
             f"{tuple(la)} and {tuple(lb)} do not broadcast"
         )
+
+
+def writable_folder(path: str | os.PathLike, option: str = "--out") -> Path:
+    """``path`` as a :class:`~pathlib.Path` if it is, or can be made, a folder this process may
+    write; otherwise ``ValueError`` with one line naming the path, the problem and the fix.
+
+    Nothing is created: the nearest existing folder on the way to ``path`` is checked.
+
+    Args:
+        path: the folder a command will write to.
+        option: the command-line option that gave it, for the message.
+
+    >>> writable_folder("results/new/run").name
+    'run'
+    >>> writable_folder(__file__, "--out")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: --out .../_checks.py: exists and is not a folder (pick another --out)
+    """
+    path = Path(path)
+    problem = None
+    try:
+        if path.exists() and not path.is_dir():
+            problem = "exists and is not a folder"
+        else:
+            parent = path
+            while not parent.exists() and parent != parent.parent:
+                parent = parent.parent
+            if not parent.is_dir():
+                problem = f"{parent} is a file, so no folder can be made under it"
+            elif not os.access(parent, os.W_OK | os.X_OK):
+                problem = f"{parent} is not writable"
+    except OSError as err:  # e.g. a folder on the way that this user may not enter
+        problem = f"cannot be checked ({err.strerror or err})"
+    if problem:
+        raise ValueError(f"{option} {path}: {problem} (pick another {option})")
+    return path
+
+
+def load_torch_file(path: str | os.PathLike, map_location: Any = "cpu", what: str = "file") -> Any:
+    """``torch.load(path, weights_only=True)``, with one line instead of PyTorch's error.
+
+    PyTorch's safe loader refuses a damaged file and a pickle of arbitrary objects alike; its
+    message then suggests turning the safe loader off, which would let such a file run code.
+    This one only says the file was refused.
+
+    Args:
+        path: the file.
+        map_location: passed to ``torch.load``.
+        what: what the file should be, for the message (e.g. ``"sparsepose-lite checkpoint"``).
+
+    Raises:
+        FileNotFoundError: no such file.
+        ValueError: PyTorch's safe loader refused the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} not found: {path}")
+    try:
+        with warnings.catch_warnings():  # PyTorch's notes on the pickle protocol, if any
+            warnings.simplefilter("ignore")
+            return torch.load(path, map_location=map_location, weights_only=True)
+    except OSError:
+        raise
+    except Exception:  # pickle errors, damaged or truncated zip archives, empty files
+        raise ValueError(
+            f"{path}: not a {what}, or it holds objects other than tensors and plain Python "
+            "values; PyTorch's safe loader refused it"
+        ) from None

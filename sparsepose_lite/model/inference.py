@@ -28,8 +28,10 @@ from typing import Any
 import numpy as np
 import torch
 import torch.nn.functional as F
+from PIL import Image, UnidentifiedImageError
 
 from .. import __version__
+from .._checks import load_torch_file
 from ..cameras import crop_resize_intrinsics
 from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
 from .sparsepose import SparsePose
@@ -99,18 +101,13 @@ def load_model(
 
     Raises:
         FileNotFoundError: no such file.
-        ValueError: not a model checkpoint, another checkpoint version, an unknown or
-            different config, or weights that do not fit the config (names the keys).
+        ValueError: not a model checkpoint (a damaged file, or one holding other objects than
+            tensors and plain Python values: PyTorch's safe loader refuses it), another
+            checkpoint version, an unknown or different config, or weights that do not fit
+            the config (names the keys).
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint not found: {path}")
-    try:
-        ckpt = torch.load(path, map_location=map_location, weights_only=True)
-    except Exception as err:  # pickle errors, truncated files, non-weights content
-        raise ValueError(
-            f"{path}: not a readable checkpoint ({type(err).__name__}: {err})"
-        ) from err
+    ckpt = load_torch_file(path, map_location, what="sparsepose-lite checkpoint")
     if not isinstance(ckpt, dict) or not {"version", "config", "state_dict"} <= set(ckpt):
         raise ValueError(
             f"{path}: not a sparsepose-lite model checkpoint (needs the keys "
@@ -150,15 +147,59 @@ def load_model(
     return model.to(map_location).eval()
 
 
+#: Float images with values past these are refused: they are not in [0, 1] (0..255, or
+#: normalized by a mean and std); values just outside, from resampling, are clamped.
+FLOAT_RANGE = (-0.5, 1.5)
+
+
+def _read_image_file(path: str | os.PathLike, i: int) -> np.ndarray:
+    """An image file as ``(H, W, 3)`` uint8 RGB (grayscale, palette and RGBA converted)."""
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"image {i}: no such file: {path}")
+    try:
+        with Image.open(path) as im:
+            return np.array(im.convert("RGB"))  # a copy: writable
+    except (UnidentifiedImageError, OSError, ValueError) as err:
+        raise ValueError(f"image {i}: {path}: not a readable image ({err})") from None
+
+
 def _as_image(img: Any, i: int) -> torch.Tensor:
-    """One image as float ``(3, H, W)`` in [0, 1]; accepts torch/numpy, CHW or HWC, uint8."""
-    x = torch.as_tensor(np.asarray(img)) if not isinstance(img, torch.Tensor) else img
-    if x.dim() == 3 and x.shape[0] != 3 and x.shape[-1] == 3:
+    """One image as float ``(3, H, W)`` in [0, 1].
+
+    Accepts a file path or a PIL image (converted to RGB: grayscale repeated, alpha dropped),
+    or a torch/numpy array ``(3, H, W)`` / ``(H, W, 3)`` or grayscale ``(H, W)`` /
+    ``(1, H, W)`` / ``(H, W, 1)`` (repeated to RGB), uint8 (divided by 255) or float in [0, 1].
+    """
+    if isinstance(img, (str, os.PathLike)):
+        img = _read_image_file(img, i)
+    elif isinstance(img, Image.Image):
+        img = np.array(img.convert("RGB"))
+    x = img if isinstance(img, torch.Tensor) else torch.as_tensor(np.asarray(img))
+    if x.dim() == 2:
+        x = x[None]
+    elif x.dim() == 3 and x.shape[0] not in (1, 3) and x.shape[-1] in (1, 3):
         x = x.permute(2, 0, 1)
-    if x.dim() != 3 or x.shape[0] != 3:
-        raise ValueError(f"image {i}: expected (3, H, W) or (H, W, 3), got {tuple(x.shape)}")
+    if x.dim() != 3 or x.shape[0] not in (1, 3):
+        raise ValueError(
+            f"image {i}: expected (3, H, W) or (H, W, 3), or grayscale (H, W), got {tuple(x.shape)}"
+        )
+    x = x.expand(3, -1, -1)
     if x.dtype == torch.uint8:
         return x.float() / 255.0
+    if not x.is_floating_point():
+        raise ValueError(f"image {i}: dtype {x.dtype} is not supported; pass uint8 or float")
+    if not torch.isfinite(x).all():
+        raise ValueError(f"image {i}: contains non-finite values (NaN or inf)")
+    lo, hi = float(x.min()), float(x.max())
+    if lo < FLOAT_RANGE[0]:  # first: a normalized image has large values too
+        raise ValueError(
+            f"image {i}: float values down to {lo:g}, expected [0, 1] (undo any mean/std "
+            "normalization: the model takes [0, 1])"
+        )
+    if hi > FLOAT_RANGE[1]:
+        raise ValueError(
+            f"image {i}: float values up to {hi:g}, expected [0, 1] (divide by 255 or pass uint8)"
+        )
     return x.float()
 
 
@@ -199,8 +240,12 @@ def predict_poses(
 
     Args:
         model: a :class:`SparsePose` (e.g. from :func:`load_model`).
-        images: ``(C, 3, H, W)`` tensor, or a list of C images ``(3, H_i, W_i)`` / ``(H_i, W_i, 3)``
-            of any sizes, float in [0, 1] or uint8.
+        images: ``(C, 3, H, W)`` tensor or array, or a list of C images of any sizes: arrays
+            ``(3, H_i, W_i)`` / ``(H_i, W_i, 3)`` (grayscale ``(H_i, W_i)`` and
+            ``(1, H_i, W_i)`` are repeated to RGB), PIL images or image file paths (read as
+            RGB: grayscale repeated, an alpha channel dropped). uint8 is divided by 255; float
+            images must hold values in [0, 1]: one past 1.5 (e.g. in 0..255) or below -0.5
+            (normalized) is refused, values just outside [0, 1] (from resampling) are clamped.
         K: ``(C, 3, 3)`` (or one ``(3, 3)`` for all) pixel intrinsics of the given images.
         return_steps: also return every refinement step (of the pass with image 0 as the
             reference).
@@ -214,10 +259,12 @@ def predict_poses(
         with ``return_steps`` also ``R_steps (T+1, C, 3, 3)``, ``t_steps (T+1, C, 3)``.
 
     Raises:
-        ValueError: fewer than 2 images, more than the model takes, a bad image shape, or a
-            missing or non-positive focal length.
+        ValueError: fewer than 2 images, more than the model takes, a bad image (shape, dtype,
+            range, non-finite values or an unreadable file; the message names the image), or
+            a missing or non-positive focal length.
+        FileNotFoundError: an image path that does not exist.
     """
-    if isinstance(images, torch.Tensor) and images.dim() == 4:
+    if isinstance(images, (torch.Tensor, np.ndarray)) and images.ndim == 4:
         images = list(images)
     if not isinstance(images, Sequence) or isinstance(images, (str, bytes)):
         raise ValueError("images: expected a (C, 3, H, W) tensor or a list of images")

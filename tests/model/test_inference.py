@@ -1,8 +1,13 @@
 import math
+import os
+import pickle
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from PIL import Image
 
 from sparsepose_lite.cameras import intrinsics_matrix
 from sparsepose_lite.model import (
@@ -67,7 +72,7 @@ def test_checkpoints_from_elsewhere_are_refused(model, tmp_path):
     with pytest.raises(ValueError, match="not a sparsepose-lite model checkpoint"):
         load_model(bad)
     bad.write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="not a readable checkpoint"):
+    with pytest.raises(ValueError, match="not a sparsepose-lite checkpoint, or it holds"):
         load_model(bad)
     good = tmp_path / "good.pt"
     save_model(model, good)
@@ -160,3 +165,129 @@ def test_half_precision_checkpoint_round_trip(tmp_path):
     K = torch.tensor([[30.0, 0, 15.5], [0, 30.0, 15.5], [0, 0, 1]])
     a, b = predict_poses(model, images, K), predict_poses(m2, images, K)
     assert torch.allclose(a["R"], b["R"], atol=2e-2)
+
+
+class Custom:
+    """A class of the test's own: PyTorch's safe loader refuses to build it."""
+
+
+class Malicious:
+    """Unpickled unsafely, this would run a shell command."""
+
+    def __reduce__(self):
+        return (os.system, ("echo this would run",))
+
+
+def test_damaged_and_malicious_checkpoints_are_refused_without_unsafe_advice(model, tmp_path):
+    good = tmp_path / "good.pt"
+    save_model(model, good)
+    data = good.read_bytes()
+    files = {
+        "truncated.pt": data[: len(data) // 2],
+        "random.pt": np.random.default_rng(0).bytes(4096),
+        "empty.pt": b"",
+        "custom_class.pt": pickle.dumps({"version": 1, "config": Custom(), "state_dict": {}}),
+        "malicious.pt": pickle.dumps({"state_dict": Malicious()}),
+    }
+    torch.save({"config": Custom()}, tmp_path / "torch_save_custom.pt")
+    for name, content in files.items():
+        (tmp_path / name).write_bytes(content)
+    for name in [*files, "torch_save_custom.pt"]:
+        with pytest.raises(ValueError) as info, warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            load_model(tmp_path / name)
+        msg = str(info.value)
+        assert msg == (
+            f"{tmp_path / name}: not a sparsepose-lite checkpoint, or it holds objects other "
+            "than tensors and plain Python values; PyTorch's safe loader refused it"
+        )
+        assert info.value.__cause__ is None and info.value.__suppress_context__  # no chained
+        assert "weights_only" not in msg  # PyTorch's advice is not passed on
+        assert not caught  # nor its warnings about the file
+
+
+def test_no_message_of_the_package_suggests_turning_the_safe_loader_off():
+    import sparsepose_lite
+
+    root = Path(sparsepose_lite.__file__).parent
+    for path in root.rglob("*.py"):
+        text = path.read_text().replace(" ", "")
+        assert "weights_only=False" not in text, path
+
+
+@pytest.fixture
+def spy(model, monkeypatch):
+    """The batch the model was called with, after the last predict_poses."""
+    seen = {}
+    forward = model.forward
+
+    def record(images, K, mask, generator=None):
+        seen["images"] = images
+        return forward(images, K, mask, generator=generator)
+
+    monkeypatch.setattr(model, "forward", record)
+    return seen
+
+
+def test_float_images_in_0_255_are_refused_and_slight_overshoot_is_clamped(model, spy):
+    g = torch.Generator().manual_seed(0)
+    images = torch.rand(3, 3, 32, 32, generator=g)
+    in_255 = images[1] * 255
+    in_255[0, 0, 0] = 255.0
+    with pytest.raises(ValueError, match=r"^image 1: float values up to 255, .*divide by 255"):
+        predict_poses(model, [images[0], in_255, images[2]], _K(3))
+    with pytest.raises(ValueError, match=r"^image 2: float values down to -2.*normalization"):
+        predict_poses(model, [images[0], images[1], (images[2] - 0.5) / 0.2], _K(3))
+    over = images.clone()
+    over[0, 0, 0, 0], over[1, 1, 1, 1] = 1.04, -0.03  # resampling overshoot
+    predict_poses(model, over, _K(3))
+    torch.testing.assert_close(spy["images"][0], over.clamp(0, 1), rtol=0, atol=0)
+
+
+def test_a_non_finite_pixel_names_its_image(model):
+    images = torch.rand(3, 3, 32, 32)
+    images[2, 1, 5, 7] = math.nan
+    with pytest.raises(ValueError, match=r"^image 2: contains non-finite values"):
+        predict_poses(model, images, _K(3))
+    images[2, 1, 5, 7] = math.inf
+    with pytest.raises(ValueError, match=r"^image 2: contains non-finite values"):
+        predict_poses(model, list(images.numpy()), _K(3))
+
+
+def _rgb(seed, size=32):
+    return np.random.default_rng(seed).integers(0, 256, (size, size, 3), dtype=np.uint8)
+
+
+def test_image_paths_are_read_as_rgb(model, spy, tmp_path):
+    rgb = [_rgb(i) for i in range(3)]
+    gray = rgb[1][..., 0]
+    paths = [tmp_path / "a.png", str(tmp_path / "b.png"), tmp_path / "c.png"]
+    Image.fromarray(rgb[0]).save(paths[0])
+    Image.fromarray(gray).save(paths[1])  # mode L: repeated to RGB
+    rgba = np.concatenate([rgb[2], np.full((32, 32, 1), 7, np.uint8)], -1)
+    Image.fromarray(rgba).save(paths[2])  # mode RGBA: alpha dropped
+    by_path = predict_poses(model, paths, _K(3))
+    from_paths = spy["images"].clone()
+    expected = [rgb[0], np.repeat(gray[..., None], 3, -1), rgb[2]]
+    by_array = predict_poses(model, expected, _K(3))
+    assert torch.equal(from_paths, spy["images"])  # the same pixels, exactly
+    assert torch.equal(by_path["R"], by_array["R"])
+    by_pil = predict_poses(model, [Image.open(p) for p in paths], _K(3))
+    assert torch.equal(by_pil["R"], by_array["R"])
+    with pytest.raises(FileNotFoundError, match=r"^image 1: no such file: .*nope.png"):
+        predict_poses(model, [paths[0], tmp_path / "nope.png"], _K(2))
+    (tmp_path / "text.png").write_text("not an image")
+    with pytest.raises(ValueError, match=r"^image 0: .*text.png: not a readable image"):
+        predict_poses(model, [tmp_path / "text.png", paths[0]], _K(2))
+
+
+def test_grayscale_arrays_are_repeated_to_rgb(model, spy):
+    gray = torch.rand(32, 32, generator=torch.Generator().manual_seed(3))
+    rgb = gray.expand(3, 32, 32)
+    for layout in (gray, gray[None], gray[..., None], gray.numpy()):
+        predict_poses(model, [layout, rgb], _K(2))
+        assert torch.equal(spy["images"][0, 0], rgb) and torch.equal(spy["images"][0, 1], rgb)
+    with pytest.raises(ValueError, match=r"^image 1: expected \(3, H, W\) or \(H, W, 3\)"):
+        predict_poses(model, [rgb, torch.rand(2, 32, 32)], _K(2))
+    with pytest.raises(ValueError, match=r"^image 0: dtype torch.int64 is not supported"):
+        predict_poses(model, [torch.zeros(3, 32, 32, dtype=torch.int64), rgb], _K(2))
