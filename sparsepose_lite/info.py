@@ -25,11 +25,21 @@ def main(args: argparse.Namespace) -> int:
     if not args.conventions:
         import torch
 
+        from .baselines import OPTIONAL_LIBRARIES
+        from .model.inference import SHIPPED_CHECKPOINT
+
         print(f"sparsepose-lite {sparsepose_lite.__version__}")
         print(f"torch {torch.__version__} (CUDA available: {torch.cuda.is_available()})")
+        present = "present" if SHIPPED_CHECKPOINT.is_file() else "MISSING (reinstall the package)"
+        print(f"checkpoint {SHIPPED_CHECKPOINT} ({present})")
+        extras = {module: (method, extra) for method, (module, extra) in OPTIONAL_LIBRARIES.items()}
         for name in ("kornia", "pycolmap", "cv2", "timm"):
             found = importlib.util.find_spec(name) is not None
-            print(f"{name:<9} {'installed' if found else 'not installed'}")
+            line = f"{name:<9} {'installed' if found else 'not installed'}"
+            if not found and name in extras:
+                method, extra = extras[name]
+                line += f" (the {method} baseline: pip install 'sparsepose-lite[{extra}]')"
+            print(line)
         print()
     print(CONVENTIONS)
     return 0

@@ -1,7 +1,30 @@
+import os
+import pickle
 import subprocess
 import sys
+import types
+from pathlib import Path
 
+import pytest
+
+from sparsepose_lite import __version__
 from sparsepose_lite.cli import SUBCOMMANDS, build_parser, main
+
+ROOT = Path(__file__).resolve().parent.parent
+SAMPLE = ROOT / "data" / "synthetic" / "sample"
+
+
+def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """``sparsepose-lite ARGS`` in a fresh process."""
+    env = dict(os.environ, PYTHONWARNINGS="")
+    return subprocess.run(
+        [sys.executable, "-m", "sparsepose_lite.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=300,
+    )
 
 
 def test_every_subcommand_has_help():
@@ -25,3 +48,160 @@ def test_console_script_runs():
         [sys.executable, "-m", "sparsepose_lite.cli", "info"], capture_output=True, text=True
     )
     assert r.returncode == 0 and "torch" in r.stdout
+
+
+def test_version(capsys):
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"sparsepose-lite {__version__}"
+
+
+def test_info_names_the_shipped_checkpoint_and_whether_it_is_there(capsys, monkeypatch, tmp_path):
+    from sparsepose_lite.model import inference
+
+    assert main(["info"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    path = inference.SHIPPED_CHECKPOINT
+    assert f"checkpoint {path} ({'present' if path.is_file() else 'MISSING'}" in "\n".join(lines)
+    monkeypatch.setattr(inference, "SHIPPED_CHECKPOINT", tmp_path / "gone.pt")
+    assert main(["info"]) == 0
+    assert f"checkpoint {tmp_path / 'gone.pt'} (MISSING" in capsys.readouterr().out
+
+
+def test_a_bad_option_is_one_line_and_exit_2(capsys):
+    assert main(["train", "--preset", "quick"]) == 2  # --out is required
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0] and "sparsepose-lite train --help" in err[0]
+    assert main(["no-such-command"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+@pytest.fixture
+def fake_command(monkeypatch):
+    """A subcommand ``fake`` whose ``main`` raises (or warns) what the test sets."""
+    module = types.ModuleType("fake_command_for_tests")
+    module.configure_parser = lambda parser: None
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    monkeypatch.setitem(SUBCOMMANDS, "fake", (module.__name__, "a test command"))
+    return module
+
+
+SAFE_LOADER = "a file is not what it should be; PyTorch's safe loader refused it"
+
+
+@pytest.mark.parametrize(
+    "error, expected",
+    [
+        (ValueError("K: expected shape (3, 3, 3)"), "K: expected shape (3, 3, 3)"),
+        (FileNotFoundError("checkpoint not found: m.pt"), "checkpoint not found: m.pt"),
+        (NotADirectoryError(20, "Not a directory", "a/b"), "a/b: Not a directory"),
+        (PermissionError(13, "Permission denied", "/ro/x"), "/ro/x: Permission denied"),
+        (pickle.UnpicklingError("Weights only load failed ... weights_only=False"), SAFE_LOADER),
+    ],
+)
+def test_every_error_of_bad_input_is_one_line_and_exit_2(fake_command, capsys, error, expected):
+    def raise_it(args):
+        raise error
+
+    fake_command.main = raise_it
+    assert main(["fake"]) == 2
+    assert capsys.readouterr().err == f"sparsepose-lite fake: error: {expected}\n"
+
+
+def test_an_interrupt_exits_130(fake_command, capsys):
+    def interrupt(args):
+        raise KeyboardInterrupt
+
+    fake_command.main = interrupt
+    assert main(["fake"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_warnings_print_as_one_line_and_the_old_printer_comes_back(fake_command, capsys):
+    import warnings
+
+    def warn(args):
+        warnings.warn("C = 9: fewer than 3 usable\n sequences", UserWarning, stacklevel=1)
+        return 0
+
+    fake_command.main = warn
+    before = warnings.showwarning
+    assert main(["fake"]) == 0
+    assert warnings.showwarning is before
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["sparsepose-lite fake: warning: C = 9: fewer than 3 usable sequences"]
+
+
+@pytest.mark.skipif(not SAMPLE.is_dir(), reason="no committed sample")
+def test_a_warning_of_a_real_command_is_one_line(tmp_path):
+    # the sample has 1 sequence per category: asking for 3 warns
+    r = _run(
+        *("evaluate", "--data", str(SAMPLE), "--methods", "identity", "--views", "3"),
+        *("--sequences", "3", "--categories", "mug", "--out", str(tmp_path / "ev"), "--quiet"),
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    warning = [line for line in r.stderr.splitlines() if "fewer than 3 usable" in line]
+    assert len(warning) == 1
+    assert warning[0].startswith("sparsepose-lite evaluate: warning: C = 3: fewer than 3 usable")
+    assert "UserWarning" not in r.stderr and "evaluate(" not in r.stderr
+
+
+# ----------------------------------------------------------------------------- bad --out
+
+COMMANDS = {
+    "generate": ("generate", "--split", "test", "--sequences-per-category", "1", "--frames", "4"),
+    "train": ("train", "--preset", "quick", "--steps", "1"),
+    "evaluate": (
+        *("evaluate", "--data", str(SAMPLE), "--methods", "identity", "--views", "3"),
+        *("--sequences", "1", "--categories", "mug", "--quiet"),
+    ),
+}
+
+
+def _bad_out(case: str, tmp_path: Path) -> Path:
+    if case == "a file":
+        (tmp_path / "a_file").write_text("x")
+        return tmp_path / "a_file"
+    if case == "under a file":
+        (tmp_path / "a_file").write_text("x")
+        return tmp_path / "a_file" / "run"
+    ro = tmp_path / "read_only"
+    ro.mkdir()
+    ro.chmod(0o555)
+    return ro / "run"
+
+
+@pytest.mark.parametrize("case", ["a file", "under a file", "read-only folder"])
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_an_unwritable_out_is_one_line_naming_it_and_exit_2(command, case, tmp_path):
+    if case == "read-only folder" and os.geteuid() == 0:
+        pytest.skip("root writes into read-only folders")
+    out = _bad_out(case, tmp_path)
+    r = _run(*COMMANDS[command], "--out", str(out), cwd=tmp_path)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2, r.stderr
+    assert len(err) == 1 and err[0].startswith(f"sparsepose-lite {command}: error: "), err
+    assert str(out) in err[0] and "Traceback" not in r.stderr
+
+
+def test_the_out_check_names_the_problem(tmp_path):
+    from sparsepose_lite._checks import writable_folder
+
+    assert writable_folder(tmp_path / "new" / "run") == tmp_path / "new" / "run"
+    assert not (tmp_path / "new").exists()  # it checks, it does not create
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(ValueError, match=r"^--out .*f: exists and is not a folder"):
+        writable_folder(tmp_path / "f")
+    with pytest.raises(ValueError, match=r"^--dir .*f/a/b: .*f is a file, so no folder"):
+        writable_folder(tmp_path / "f" / "a" / "b", option="--dir")
+
+
+def test_the_out_check_refuses_a_folder_it_may_not_write(tmp_path, monkeypatch):
+    # as root a read-only folder is writable, so the permission is denied by hand here
+    import sparsepose_lite._checks as checks
+
+    monkeypatch.setattr(checks.os, "access", lambda path, mode: Path(path) != tmp_path)
+    with pytest.raises(ValueError, match=f"^--out {tmp_path}/run: {tmp_path} is not writable"):
+        checks.writable_folder(tmp_path / "run")
+    (tmp_path / "ok").mkdir()
+    assert checks.writable_folder(tmp_path / "ok" / "run") == tmp_path / "ok" / "run"

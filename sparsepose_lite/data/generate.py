@@ -415,6 +415,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from .._checks import writable_folder
+
+    writable_folder(args.out)
     summary = generate(
         out=args.out,
         split=args.split,

@@ -139,6 +139,9 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
 
 
 def main(args: argparse.Namespace) -> int:
+    from .._checks import writable_folder
+
+    writable_folder(args.out)
     cfg = config_from_args(args)
     if args.resume and (Path(args.out) / "config.json").exists():
         cfg = RunConfig.from_dict(json.loads((Path(args.out) / "config.json").read_text()))
