@@ -100,9 +100,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from .._checks import writable_folder
     from .reports import markdown_tables
     from .run import evaluate
 
+    writable_folder(args.out)
     apply_run_options(args)
     summary = evaluate(
         args.data,

@@ -26,6 +26,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .._checks import load_torch_file
 from .config import SparsePoseConfig
 
 # ImageNet statistics: DINO was trained on images normalised with these.
@@ -182,7 +183,7 @@ class DinoViTEncoder(nn.Module):
             arch, pretrained=False, num_classes=0, img_size=img_size, **vit_kwargs
         )
         if weights is not None:
-            state = torch.load(weights, map_location="cpu", weights_only=True)
+            state = load_torch_file(weights, what="DINO ViT weights file")
             state = _clean_state_dict(state)
             if "pos_embed" in state and state["pos_embed"].shape != self.vit.pos_embed.shape:
                 raise ValueError(
@@ -266,7 +267,7 @@ def load_cnn_weights(enc: CNNEncoder, path: str | Path) -> None:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"encoder weights file not found: {path}")
-    state = torch.load(path, map_location="cpu", weights_only=True)
+    state = load_torch_file(path, what="CNN encoder weights file")
     for key in ("encoder", "state_dict"):
         if isinstance(state.get(key), dict):
             state = state[key]

@@ -12,8 +12,9 @@ Steps (each resumes where an interrupted run stopped):
    test``: held-out categories, 100-frame orbits at 128 px, seed 0; an existing root keeps its
    own settings and is only completed).
 2. **Evaluation** (``sparsepose-lite evaluate``) of the checkpoint (``sparsepose`` and its
-   initial estimate ``init``) and the baselines (``identity``, ``random``, ``opencv``, and
-   ``colmap`` when pycolmap is installed) into ``OUT/eval``.
+   initial estimate ``init``) and the baselines (``identity``, ``random``, ``opencv``,
+   ``colmap``) into ``OUT/eval``. A baseline whose library is not installed is skipped, with
+   one line saying so, and the report lists it.
 3. **Ablations** (``--full`` only): :func:`sparsepose_lite.train.train` once per switch of
    :data:`sparsepose_lite.figures.ABLATIONS` with the *same budget*: the run config the
    checkpoint was trained with (its ``run_config``; the ``quick`` preset if it has none) --

@@ -34,8 +34,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--methods",
         default=None,
-        help="comma-separated methods (default: identity,random,opencv,"
-        "colmap if installed,init,sparsepose,sparsepose-sync)",
+        help="comma-separated methods (default: identity,random,opencv,colmap,init,"
+        "sparsepose,sparsepose-sync; those not installed are skipped)",
     )
     parser.add_argument("--sequences", type=int, default=None, help="sequences per category")
     parser.add_argument("--views", default=None, help="numbers of views, e.g. 3-9 or 3,5,9")
@@ -51,8 +51,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from .._checks import writable_folder
     from .run import reproduce
 
+    writable_folder(args.out)
     apply_run_options(args, plotting=True)
     plan = make_plan(
         "full" if args.full else "quick",

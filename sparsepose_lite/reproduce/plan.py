@@ -36,6 +36,8 @@ class Plan:
         ablations: train and evaluate the ablations.
         ablation_steps: steps of every ablation run (``None``: the checkpoint's budget).
         seed: the evaluation seed.
+        not_installed: ``{method: why}`` for the methods skipped because their library is
+            not installed (filled in by :func:`~sparsepose_lite.reproduce.run.reproduce`).
     """
 
     mode: str
@@ -53,6 +55,7 @@ class Plan:
     ablations: bool = False
     ablation_steps: int | None = None
     seed: int = 0
+    not_installed: dict[str, str] = field(default_factory=dict)
 
     def describe(self) -> str:
         """The plan as markdown bullet points."""
@@ -63,6 +66,7 @@ class Plan:
             f"- evaluation: {self.sequences} sequence(s) per category, C = "
             f"{', '.join(map(str, self.views))}, seed {self.seed}",
             f"- methods: {', '.join(self.methods)}",
+            *[f"- not installed, skipped: {why}" for why in self.not_installed.values()],
             f"- checkpoint: `{self.checkpoint}`",
             f"- camera-centre figure: {self.pose_sequences} sequence(s) at C = "
             f"{', '.join(map(str, self.pose_views))}; LSTM-steps figure: "
@@ -85,12 +89,9 @@ class Plan:
 
 
 def default_methods(learned: bool = True) -> list[str]:
-    """The floors, OpenCV, COLMAP when pycolmap is installed, and the learned methods."""
-    import importlib.util
-
-    methods = ["identity", "random", "opencv"]
-    if importlib.util.find_spec("pycolmap") is not None:
-        methods.append("colmap")
+    """The floors, OpenCV, COLMAP and the learned methods (``reproduce`` skips the ones this
+    install cannot run)."""
+    methods = ["identity", "random", "opencv", "colmap"]
     if learned:
         methods += ["init", "sparsepose", "sparsepose-sync"]
     return methods

@@ -10,6 +10,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
+from .._checks import load_torch_file
 from ..files import atomic_write_text
 from .plan import DEFAULT_OUT, Plan, check_checkpoint
 
@@ -51,11 +52,10 @@ def ensure_test_set(plan: Plan, progress: bool = True) -> dict[str, Any]:
 def base_run_config(checkpoint: str | os.PathLike):
     """The :class:`~sparsepose_lite.train.RunConfig` the checkpoint was trained with, or the
     ``quick`` preset (with a note) when the checkpoint does not carry a readable one."""
-    import torch
 
     from ..train import RunConfig, get_run_preset
 
-    ckpt = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    ckpt = load_torch_file(checkpoint, what="sparsepose-lite checkpoint")
     text = ckpt.get("run_config") if isinstance(ckpt, dict) else None
     if text:
         try:
@@ -134,13 +134,20 @@ def reproduce(
 
     Raises:
         FileNotFoundError: the checkpoint is missing (the message says how to get one).
+        ValueError: an unknown method, or none of the methods is installed.
     """
-    from ..baselines import method_info
+    from ..baselines import method_info, usable_methods
     from ..evaluation import evaluate
     from ..figures import make_figures
     from .report import machine_info, write_report
 
     out = Path(out)
+    methods, not_installed = usable_methods(plan.methods)
+    for why in not_installed.values():
+        print(f"reproduce: skipped: {why}", flush=True)
+    if not methods:
+        raise ValueError(f"none of the methods {plan.methods} can run in this install")
+    plan = replace(plan, methods=methods, not_installed={**plan.not_installed, **not_installed})
     if any(method_info(m).needs_checkpoint for m in plan.methods) or plan.ablations:
         check_checkpoint(plan.checkpoint)
     command = command or "reproduce " + plan.mode

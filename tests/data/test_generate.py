@@ -300,9 +300,7 @@ def test_cli_generate(fake, tmp_path, capsys):
 
 
 def test_help_shows_the_defaults_and_what_they_make(fake, capsys):
-    with pytest.raises(SystemExit) as exit_:
-        cli.main(["generate", "--help"])
-    assert exit_.value.code == 0
+    assert cli.main(["generate", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
     options = {"--sequences-per-category N": 10, "--frames F": 100, "--image-size S": 128,
                "--seed K": 0, "--categories CATEGORIES [CATEGORIES ...]": "all of them",
