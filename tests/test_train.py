@@ -126,6 +126,23 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path):
     assert diff < 1e-4, diff
 
 
+# the losses of a tiny run's first steps, recorded with the loop before it was split into
+# setup, checkpointer and loop: the same config and seed must give the same batches and losses
+PINNED_LOSSES = [5.544694900512695, 4.973912239074707, 5.018189430236816, 8.817655563354492]
+
+
+def test_tiny_run_gives_the_pinned_losses(tmp_path):
+    from sparsepose_lite.files import read_csv
+
+    cfg = tiny_config(
+        steps=4, eval_every=100, checkpoint_every=100, curriculum=((0, 6), (2, (6, 0)))
+    )
+    train(cfg, tmp_path / "run", progress=False)
+    rows = read_csv(tmp_path / "run" / "train_log.csv")
+    assert [r["frame_window"] for r in rows] == ["6", "6", "6+0", "6+0"]  # the stage changes
+    assert [float(r["loss"]) for r in rows] == pytest.approx(PINNED_LOSSES, rel=1e-5)
+
+
 def test_nan_loss_stops_with_step_and_batch_named(tmp_path, monkeypatch):
     from sparsepose_lite.model import losses
 
