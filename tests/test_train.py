@@ -163,6 +163,41 @@ def test_nan_loss_stops_with_step_and_batch_named(tmp_path, monkeypatch):
     assert torch.load(out / "checkpoint.pt", weights_only=True)["step"] == 1
 
 
+@pytest.mark.slow
+def test_an_interrupt_saves_the_last_step_and_exits_within_seconds(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from sparsepose_lite.files import read_csv
+
+    out = tmp_path / "run"
+    code = (
+        "from tests.test_train import tiny_config; from sparsepose_lite.train import train; "
+        "train(tiny_config(steps=10_000, eval_every=10_000, checkpoint_every=10_000), "
+        f"{str(out)!r}, progress=False)"
+    )
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=root)
+    try:
+        deadline = time.monotonic() + 120
+        while not ((out / "train_log.csv").exists() and len(read_csv(out / "train_log.csv")) >= 2):
+            assert proc.poll() is None and time.monotonic() < deadline, "training did not start"
+            time.sleep(0.2)
+        assert not (out / "checkpoint.pt").exists()  # no checkpoint is due before step 10,000
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        rc = proc.wait(timeout=30)
+        assert time.monotonic() - t0 < 10 and rc != 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    # the checkpoint holds the last finished (logged) step
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert state["step"] == len(read_csv(out / "train_log.csv")) >= 2
+
+
 # ----------------------------------------------------------------------------- DDP (gloo, CPU)
 
 

@@ -22,7 +22,10 @@ DistributedDataParallel, only rank 0 writes files. On a CPU the ``gloo`` backend
 is how the tests check it.
 
 The package, bottom to top: :mod:`.config` (the run config, presets, curriculum), :mod:`.monitor`
-(held-out evaluation and the learning curve), :mod:`.loop` (the loop) and :mod:`.cli`.
+(held-out evaluation and the learning curve), :mod:`.checkpoint` (saving and resuming the run
+folder's state), :mod:`.data` (the training data of a curriculum stage and an epoch's loader),
+:mod:`.setup` (processes, device, model, optimiser, resume), :mod:`.loop` (the loop) and
+:mod:`.cli`.
 """
 
 from .cli import config_from_args, configure_parser, main
