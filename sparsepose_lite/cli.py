@@ -15,7 +15,7 @@ import sys
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "info": ("sparsepose_lite.info", "print versions, conventions and what this install can do"),
     "pretrain-encoder": (
-        "sparsepose_lite.pretrain",
+        "sparsepose_lite.train.pretrain",
         "pretrain the CNN encoder on the synthetic world (the stand-in for DINO)",
     ),
     "train": (

@@ -2,12 +2,12 @@
 
 import torch
 
-from sparsepose_lite.pretrain import (
+from sparsepose_lite.train.pretrain import (
     ENCODER_VERSION,
     PretrainConfig,
-    _batch,
     correspondences,
     dense_correspondence_loss,
+    pretext_batch,
     pretrain_encoder,
     sample_at,
 )
@@ -17,7 +17,7 @@ CFG = PretrainConfig(image_size=48, views_per_sequence=4)
 
 
 def test_batch_labels_are_camera_frame_directions():
-    b = _batch(0, list(TRAIN_CATEGORIES[:2]), CFG, 2)
+    b = pretext_batch(0, list(TRAIN_CATEGORIES[:2]), CFG, 2)
     assert b["images"].shape == (8, 3, 48, 48) and b["depth"].shape == (8, 48, 48)
     # up = R e_z is a unit vector; cameras orbit above the ground looking down: up has y < 0
     assert torch.allclose(b["up"].norm(dim=-1), torch.ones(8), atol=1e-5)
@@ -28,7 +28,7 @@ def test_batch_labels_are_camera_frame_directions():
 def test_correspondences_see_the_same_surface_colour():
     # Lambertian shading does not depend on the viewpoint: a visible correspondence shows the
     # same colour in both views (up to bilinear sampling at texture edges)
-    b = _batch(1, list(TRAIN_CATEGORIES[:3]), CFG, 3)
+    b = pretext_batch(1, list(TRAIN_CATEGORIES[:3]), CFG, 3)
     a, bb, uv_a, uv_b, vis = correspondences(b, 4, 200, torch.Generator().manual_seed(0))
     assert vis.float().mean() > 0.1
     ca = sample_at(b["images"][a], uv_a, 48)
@@ -42,7 +42,7 @@ def test_correspondences_see_the_same_surface_colour():
 
 
 def test_dense_loss_is_low_for_perfect_features_and_high_for_constant_ones():
-    b = _batch(2, list(TRAIN_CATEGORIES[:2]), CFG, 2)
+    b = pretext_batch(2, list(TRAIN_CATEGORIES[:2]), CFG, 2)
     # "perfect" features: a fine encoding of each pixel's 3D point is view-invariant
     from sparsepose_lite.cameras import unproject
     from sparsepose_lite.encoding import fourier_encode

@@ -25,7 +25,8 @@ The package, bottom to top: :mod:`.config` (the run config, presets, curriculum)
 (held-out evaluation and the learning curve), :mod:`.checkpoint` (saving and resuming the run
 folder's state), :mod:`.data` (the training data of a curriculum stage and an epoch's loader),
 :mod:`.setup` (processes, device, model, optimiser, resume), :mod:`.loop` (the loop) and
-:mod:`.cli`.
+:mod:`.cli`. Beside them, :mod:`.pretrain` pretrains the CNN encoder
+(``sparsepose-lite pretrain-encoder``), which a run can then start from, frozen.
 """
 
 from .cli import config_from_args, configure_parser, main

@@ -1,12 +1,13 @@
 """Pretraining the CNN encoder on the synthetic world, the CPU stand-in for DINO.
 
 The paper freezes a DINO ViT-B/8 that was pretrained on millions of images. A from-scratch CNN
-trained only on pose labels learns the camera prior and nothing else (``DESIGN.md``, "What is
-already known"). The synthetic world, though, gives dense free labels for every image, and
-this module pretrains the encoder on them once, after which :mod:`sparsepose_lite.train` can
-freeze it (``sparsepose-lite train --encoder FILE``, the model config's ``encoder_weights``),
-as the paper freezes DINO. This is a
-**departure** from the paper, measured with and without in the model card.
+trained only on pose labels learns the camera prior and nothing else: trained for 10-15 CPU
+minutes, such a pose regressor stayed at the floors on held-out objects (RRA@15 0.3-4.4 %;
+``docs/learnability.md``, its opening). The synthetic world, though, gives dense free labels
+for every image, and this module pretrains the encoder on them once, after which
+:func:`sparsepose_lite.train.train` can freeze it (``sparsepose-lite train --encoder FILE``,
+the model config's ``encoder_weights``), as the paper freezes DINO. This is a **departure**
+from the paper; section 1 of ``docs/learnability.md`` measures what each task bought.
 
 The pretext task here is *per-image scene geometry in the camera frame*:
 
@@ -25,7 +26,7 @@ whether a DINO encoder exposes them as well is an open question this stand-in do
 A second task (``dense_weight``) trains the *feature map* the refiner samples: InfoNCE over
 exact cross-view pixel correspondences, which the renderer's depth gives for free (thousands
 of labelled matches per image pair, against one pose label per sequence) -- view-invariant
-local features, as DINO's are. What each task bought is measured in ``docs/learnability.md``.
+local features, as DINO's are.
 
 ``sparsepose-lite pretrain-encoder --out encoder.pt --minutes 8`` trains it; the file holds the
 encoder's config fields and state dict and loads with ``weights_only=True``.
@@ -35,11 +36,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
+
+from ..files import atomic_torch_save
 
 ENCODER_VERSION = "sparsepose-lite-encoder/1"
 
@@ -67,7 +69,7 @@ class PretrainConfig:
     temperature: float = 0.1
 
 
-def _batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int) -> dict:
+def pretext_batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int) -> dict:
     """Render ``n_seq * views`` object-centred crops with their labels.
 
     Returns a dict: ``images (N, 3, S, S)``, ``up``, ``light`` ``(N, 3)`` (camera frame),
@@ -78,8 +80,8 @@ def _batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int) -> dict:
     import numpy as np
     import torch
 
-    from .data.dataset import _crop_nearest, assemble_views
-    from .world import make_sequence
+    from ..data.dataset import _crop_nearest, assemble_views
+    from ..world import make_sequence
 
     rng = np.random.default_rng(step_seed)
     parts: dict[str, list] = {k: [] for k in ("images", "up", "light", "depth", "K", "R", "t")}
@@ -128,7 +130,7 @@ def correspondences(batch, views: int, n_samples: int, generator=None):
     the camera and within 3% of the depth that view i+1 sees at that pixel.
 
     Args:
-        batch: from :func:`_batch` (``depth``, ``K``, ``R``, ``t``; views of a sequence
+        batch: from :func:`pretext_batch` (``depth``, ``K``, ``R``, ``t``; views of a sequence
             consecutive, ``views`` per sequence).
 
     Returns:
@@ -137,7 +139,7 @@ def correspondences(batch, views: int, n_samples: int, generator=None):
     """
     import torch
 
-    from .cameras import project, unproject
+    from ..cameras import project, unproject
 
     N, S = batch["depth"].shape[0], batch["depth"].shape[-1]
     a = torch.tensor([i for i in range(N) if i % views != views - 1])
@@ -174,7 +176,7 @@ def dense_correspondence_loss(
 
     Args:
         fmap: ``(N, D, h, w)`` feature maps (covering the whole crop).
-        batch: from :func:`_batch`.
+        batch: from :func:`pretext_batch`.
 
     Returns:
         ``(loss, top1)``: the mean cross-entropy and the fraction of visible samples whose most
@@ -208,8 +210,8 @@ def build_pretrain_model(cfg: PretrainConfig):
     """The model preset's CNN encoder with a linear 6-number head on its global vector."""
     import torch
 
-    from .model.config import get_preset
-    from .model.encoders import build_encoder
+    from ..model.config import get_preset
+    from ..model.encoders import build_encoder
 
     mcfg = get_preset(cfg.model_preset).replace(image_size=cfg.image_size, freeze_encoder=False)
     if mcfg.encoder != "cnn":
@@ -219,6 +221,61 @@ def build_pretrain_model(cfg: PretrainConfig):
     encoder = build_encoder(mcfg)
     head = torch.nn.Linear(encoder.global_dim, 6)
     return mcfg, encoder, head
+
+
+def _pretext_loss(encoder, head, b: dict, cfg: PretrainConfig, generator):
+    """The weighted loss of the two tasks on a batch ``b`` of :func:`pretext_batch`."""
+    import torch
+
+    fmap, g = encoder(b["images"])
+    loss = fmap.new_zeros(())
+    if cfg.geometry_weight > 0:
+        p = head(g)
+        cos = torch.nn.functional.cosine_similarity
+        loss = loss + cfg.geometry_weight * (
+            (1 - cos(p[:, :3], b["up"], dim=-1)).mean()
+            + (1 - cos(p[:, 3:], b["light"], dim=-1)).mean()
+        )
+    if cfg.dense_weight > 0:
+        dl, _ = dense_correspondence_loss(
+            fmap, b, cfg.views_per_sequence, cfg.dense_samples, cfg.temperature, generator
+        )
+        loss = loss + cfg.dense_weight * dl
+    return loss
+
+
+def _heldout_errors(encoder, head, val: dict, cfg: PretrainConfig) -> dict[str, float]:
+    """Median angle errors (degrees) of the up and light directions on the held-out batch
+    ``val``, and the correspondence top-1 among 64 candidates (fixed draws)."""
+    import torch
+
+    encoder.eval()
+    with torch.no_grad():
+        fmap, g = encoder(val["images"])
+        p = head(g)
+        _, top1 = dense_correspondence_loss(
+            fmap, val, cfg.views_per_sequence, 64, cfg.temperature, torch.Generator().manual_seed(0)
+        )
+    encoder.train()
+    return {
+        "up_median_deg": _angles_deg(p[:, :3], val["up"]).median().item(),
+        "light_median_deg": _angles_deg(p[:, 3:], val["light"]).median().item(),
+        "match_top1": top1,
+    }
+
+
+def _save_encoder(out, cfg: PretrainConfig, mcfg, encoder, head, history, minutes) -> None:
+    """The encoder file, written atomically (loads with ``weights_only=True``)."""
+    state = {
+        "version": ENCODER_VERSION,
+        "config": mcfg.to_dict(),
+        "pretrain": json.dumps(asdict(cfg)),
+        "encoder": encoder.state_dict(),
+        "head": head.state_dict(),
+        "history": json.dumps(history),
+        "minutes": minutes,
+    }
+    atomic_torch_save(state, out)
 
 
 def pretrain_encoder(
@@ -232,11 +289,15 @@ def pretrain_encoder(
 
     The geometry task trains the global vector; the correspondence task (``dense_weight``)
     trains the feature map the refiner samples (``to_features`` and the stages below it).
+
+    Returns:
+        the last evaluation (``step``, ``minutes``, ``up_median_deg``, ``light_median_deg``,
+        ``match_top1``) and ``history``, every evaluation's row.
     """
     import torch
     from tqdm import tqdm
 
-    from .world import TEST_CATEGORIES, TRAIN_CATEGORIES
+    from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
 
     torch.manual_seed(cfg.seed)
     mcfg, encoder, head = build_pretrain_model(cfg)
@@ -245,38 +306,25 @@ def pretrain_encoder(
     sched = torch.optim.lr_scheduler.OneCycleLR(
         opt, max_lr=cfg.lr, total_steps=cfg.steps, pct_start=0.05
     )
-    val = _batch(999_999, list(TEST_CATEGORIES), cfg, cfg.eval_sequences)
-    history = []
+    val = pretext_batch(999_999, list(TEST_CATEGORIES), cfg, cfg.eval_sequences)
+    history: list[dict[str, Any]] = []
     t_start = time.perf_counter()
     deadline = None if max_minutes is None else t_start + 60 * max_minutes
 
-    def evaluate(step):
-        encoder.eval()
-        with torch.no_grad():
-            fmap, g = encoder(val["images"])
-            p = head(g)
-            _, top1 = dense_correspondence_loss(
-                fmap,
-                val,
-                cfg.views_per_sequence,
-                64,
-                cfg.temperature,
-                torch.Generator().manual_seed(0),
-            )
-        encoder.train()
-        e_up = _angles_deg(p[:, :3], val["up"]).median().item()
-        e_light = _angles_deg(p[:, 3:], val["light"]).median().item()
+    def evaluate(step: int) -> dict[str, Any]:
+        err = _heldout_errors(encoder, head, val, cfg)
         row = {
             "step": step,
             "minutes": round((time.perf_counter() - t_start) / 60, 2),
-            "up_median_deg": round(e_up, 2),
-            "light_median_deg": round(e_light, 2),
-            "match_top1": round(top1, 4),
+            "up_median_deg": round(err["up_median_deg"], 2),
+            "light_median_deg": round(err["light_median_deg"], 2),
+            "match_top1": round(err["match_top1"], 4),
         }
         history.append(row)
         log(
-            f"step {step}: held-out median error up {e_up:.1f} deg, light {e_light:.1f} deg, "
-            f"correspondence top-1 {100 * top1:.1f}% (of 64)"
+            f"step {step}: held-out median error up {err['up_median_deg']:.1f} deg, light "
+            f"{err['light_median_deg']:.1f} deg, correspondence top-1 "
+            f"{100 * err['match_top1']:.1f}% (of 64)"
         )
         return row
 
@@ -285,23 +333,9 @@ def pretrain_encoder(
     bar = tqdm(range(cfg.steps), desc="pretrain encoder", disable=not progress, dynamic_ncols=True)
     step = 0
     for step in bar:
-        b = _batch(
-            cfg.seed * 1_000_003 + step, list(TRAIN_CATEGORIES), cfg, cfg.sequences_per_batch
-        )
-        fmap, g = encoder(b["images"])
-        loss = fmap.new_zeros(())
-        if cfg.geometry_weight > 0:
-            p = head(g)
-            cos = torch.nn.functional.cosine_similarity
-            loss = loss + cfg.geometry_weight * (
-                (1 - cos(p[:, :3], b["up"], dim=-1)).mean()
-                + (1 - cos(p[:, 3:], b["light"], dim=-1)).mean()
-            )
-        if cfg.dense_weight > 0:
-            dl, _ = dense_correspondence_loss(
-                fmap, b, cfg.views_per_sequence, cfg.dense_samples, cfg.temperature, gen
-            )
-            loss = loss + cfg.dense_weight * dl
+        seed = cfg.seed * 1_000_003 + step
+        b = pretext_batch(seed, list(TRAIN_CATEGORIES), cfg, cfg.sequences_per_batch)
+        loss = _pretext_loss(encoder, head, b, cfg, gen)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -313,20 +347,7 @@ def pretrain_encoder(
             break
     bar.close()
     final = evaluate(step + 1)
-    state = {
-        "version": ENCODER_VERSION,
-        "config": mcfg.to_dict(),
-        "pretrain": json.dumps(asdict(cfg)),
-        "encoder": encoder.state_dict(),
-        "head": head.state_dict(),
-        "history": json.dumps(history),
-        "minutes": final["minutes"],
-    }
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
-    torch.save(state, tmp)
-    os.replace(tmp, out)
+    _save_encoder(out, cfg, mcfg, encoder, head, history, final["minutes"])
     return {"history": history, **final}
 
 
