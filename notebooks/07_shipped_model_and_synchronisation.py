@@ -87,8 +87,9 @@ print(
 
 
 def test_batch(C, sequences, frame_window=None, seed=0):
-    """``sequences`` held-out sequences per test category, C views each: the model's batch dict
-    (canonical ground truth), the categories, and the collated samples (world-frame poses)."""
+    """``sequences`` held-out sequences per test category, C views each, from ``frame_window``
+    consecutive orbit frames (``None``: the whole orbit): the model's batch dict (canonical
+    ground truth), the categories, and the collated samples (world-frame poses)."""
     ds = heldout_dataset(C, sequences, cfg.image_size, frame_window=frame_window, seed=seed)
     samples = collate([ds[i] for i in range(len(ds))])
     return to_model_batch(samples, "cpu"), samples["category"], samples
@@ -117,10 +118,11 @@ assert torch.equal(out["R"][0], torch.eye(3)) and torch.equal(out["t"][0], torch
 
 # %%
 acc = {}
-for window in (6, 15, 40, None):
+for window in (6, 15, 40, None):  # None: the whole orbit
     r = heldout_metrics(model, views=(5,), sequences=2, frame_window=window)
-    acc[window or "whole"] = r["rra@15"]
-    print(f"views from {str(window or 'the whole orbit'):>15s}: RRA@15 {100 * r['rra@15']:5.1f} %")
+    acc["whole" if window is None else window] = r["rra@15"]
+    where = "the whole orbit" if window is None else f"{window} frames"
+    print(f"views from {where:>15s}: RRA@15 {100 * r['rra@15']:5.1f} %")
 
 # %% [markdown]
 # It is accurate where the views overlap and poor where they do not. On the whole orbit, two

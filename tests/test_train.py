@@ -62,7 +62,7 @@ def tiny_config(**kw) -> RunConfig:
 
 
 def test_parse_curriculum_mixes_and_errors():
-    assert parse_curriculum("0:6, 100:6+40+0+0") == ((0, 6), (100, (6, 40, 0, 0)))
+    assert parse_curriculum("0:6, 100:6+40+0+0") == ((0, 6), (100, (6, 40, None, None)))
     for bad in ("0:6+x", "100:6,0:15", "0:-6", "0:6+-1", "6"):
         with pytest.raises(ValueError, match="expected increasing STEP:WINDOW"):
             parse_curriculum(bad)
@@ -70,15 +70,30 @@ def test_parse_curriculum_mixes_and_errors():
 
 def test_presets_and_curriculum():
     assert get_run_preset("paper").lr == 1e-4 and get_run_preset("paper").curriculum == ()
-    cfg = tiny_config(curriculum=((0, 10), (3, 30), (6, 0)))
+    cfg = tiny_config(curriculum=((0, 10), (3, 30), (6, None)))
     assert [frame_window_at(cfg, s) for s in (0, 2, 3, 5, 6, 100)] == [10, 10, 30, 30, None, None]
     assert RunConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
     # a mixed stage keeps the short windows while it adds wide ones
-    mixed = tiny_config(curriculum=((0, 6), (4, (6, 40)), (8, (6, 40, 0)), (9, (15, 15))))
-    assert [frame_window_at(mixed, s) for s in (0, 4, 8, 9)] == [6, (6, 40), (6, 40, 0), 15]
+    mixed = tiny_config(curriculum=((0, 6), (4, (6, 40)), (8, (6, 40, None)), (9, (15, 15))))
+    assert [frame_window_at(mixed, s) for s in (0, 4, 8, 9)] == [6, (6, 40), (6, 40, None), 15]
     assert RunConfig.from_dict(json.loads(json.dumps(mixed.to_dict()))) == mixed
     with pytest.raises(ValueError, match="unknown preset"):
         get_run_preset("huge")
+
+
+def test_the_whole_orbit_is_none_and_its_text_spelling_0():
+    # the text forms (--curriculum, config.json) spell the whole orbit 0; Python holds None
+    cfg = tiny_config(curriculum=parse_curriculum("0:6,10:6+0"))
+    assert cfg.curriculum == ((0, 6), (10, (6, None)))
+    assert cfg.to_dict()["curriculum"] == [[0, 6], [10, [6, 0]]]
+    # a config.json written before None was the whole orbit reads the same
+    stored = {**cfg.to_dict(), "curriculum": [[0, [6, 40, 0, 0]]]}
+    assert RunConfig.from_dict(stored).curriculum == ((0, (6, 40, None, None)),)
+    for bad in (((0, 0),), ((0, (6, 0)),)):
+        with pytest.raises(ValueError, match="curriculum at step 0: 0; pass None"):
+            tiny_config(curriculum=bad)
+    with pytest.raises(ValueError, match="window -3"):
+        tiny_config(curriculum=((0, -3),))
 
 
 def test_tiny_run_writes_files_and_resumes(tmp_path):
@@ -135,7 +150,7 @@ def test_tiny_run_gives_the_pinned_losses(tmp_path):
     from sparsepose_lite.files import read_csv
 
     cfg = tiny_config(
-        steps=4, eval_every=100, checkpoint_every=100, curriculum=((0, 6), (2, (6, 0)))
+        steps=4, eval_every=100, checkpoint_every=100, curriculum=((0, 6), (2, (6, None)))
     )
     train(cfg, tmp_path / "run", progress=False)
     rows = read_csv(tmp_path / "run" / "train_log.csv")

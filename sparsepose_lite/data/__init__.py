@@ -11,6 +11,9 @@
   :func:`to_model_batch`.
 * :mod:`sparsepose_lite.data.heldout` -- :func:`heldout_dataset`, the world's fixed held-out
   set that training's evaluation scores.
+* :mod:`sparsepose_lite.data.windows` -- frame windows (views from w consecutive orbit
+  frames; ``None``, the whole orbit) and :func:`~sparsepose_lite.data.windows.
+  check_frame_window`.
 
 Names are imported lazily so that ``import sparsepose_lite.data`` (and the CLI) stay fast.
 """

@@ -19,10 +19,10 @@ nothing about the poses; camera 0 of the canonical frame is the first view of th
 
 Sampling: ``mode="train"`` draws C uniformly in ``num_views = (lo, hi)`` and the frames at
 random (``frame_window=w`` limits them to w consecutive frames: short baselines for a
-curriculum); call :meth:`set_epoch` each epoch for fresh draws. ``mode="eval"`` uses RelPose's
-"uniform" protocol: C evenly spaced frames with a start offset and a view order drawn from a
-fixed per-sequence seed, so every run sees the same views. :func:`collate` pads a batch of
-mixed C and adds a ``view_mask (B, C)``.
+curriculum; ``None``, the whole orbit, is the default); call :meth:`set_epoch` each epoch for
+fresh draws. ``mode="eval"`` uses RelPose's "uniform" protocol: C evenly spaced frames with a
+start offset and a view order drawn from a fixed per-sequence seed, so every run sees the same
+views. :func:`collate` pads a batch of mixed C and adds a ``view_mask (B, C)``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ import torch.nn.functional as F
 from sparsepose_lite.cameras import canonicalize, crop_resize_intrinsics
 
 from . import co3d
+from .windows import check_frame_window
 
 MODES = ("train", "eval")
 PROTOCOLS = ("random", "uniform")
@@ -61,19 +62,20 @@ def sample_frame_indices(
     num_views: int,
     rng: np.random.Generator,
     protocol: str = "uniform",
-    frame_window: int | Sequence[int] | None = None,
+    frame_window: int | Sequence[int | None] | None = None,
 ) -> np.ndarray:
     """Sorted indices of ``num_views`` distinct frames out of ``num_frames``.
 
     ``"uniform"`` (RelPose's evaluation protocol): evenly spaced, ``floor(o + k F / C)`` with
     the offset ``o`` uniform in ``[0, F / C)``. ``"random"``: a uniform random subset, within a
-    random window of ``frame_window`` consecutive frames if given. A sequence of windows is a
-    mix: each draw picks one of them uniformly (``0`` = the whole orbit; repeat an entry to
-    weight it), so a curriculum can widen the baselines and keep the short ones.
+    random window of ``frame_window`` consecutive frames if given (``None``: the whole orbit).
+    A sequence of windows is a mix: each draw picks one of them uniformly (``None`` in it = the
+    whole orbit; repeat an entry to weight it), so a curriculum can widen the baselines and
+    keep the short ones (:func:`sparsepose_lite.data.windows.check_frame_window`).
 
     >>> sample_frame_indices(100, 4, np.random.default_rng(0)).tolist()
     [15, 40, 65, 90]
-    >>> idx = sample_frame_indices(100, 3, np.random.default_rng(0), "random", (6, 0))
+    >>> idx = sample_frame_indices(100, 3, np.random.default_rng(0), "random", (6, None))
     >>> len(idx), bool((np.diff(idx) > 0).all())
     (3, True)
     """
@@ -87,12 +89,10 @@ def sample_frame_indices(
         idx = np.floor(offset + step * np.arange(num_views)).astype(np.int64)
         return np.minimum(idx, num_frames - 1)
     if protocol == "random":
-        if frame_window is not None and not isinstance(frame_window, (int, np.integer)):
-            mix = [int(w) for w in frame_window]
-            if not mix:
-                raise ValueError("frame_window: an empty mix of windows")
+        frame_window = check_frame_window(frame_window)
+        if isinstance(frame_window, tuple):  # a mix: one window per draw
+            mix = frame_window
             frame_window = mix[int(rng.integers(len(mix)))] if len(mix) > 1 else mix[0]
-            frame_window = frame_window or None  # 0: the whole orbit
         w = (
             num_frames
             if frame_window is None
@@ -240,7 +240,7 @@ class _Sampler:
         if self.protocol not in PROTOCOLS:
             raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
         self.seed = int(seed)
-        self.frame_window = frame_window
+        self.frame_window = check_frame_window(frame_window)
         if not 0.0 <= crop_jitter < 0.5:
             raise ValueError(f"crop_jitter must be in [0, 0.5), got {crop_jitter}")
         self.crop_jitter = float(crop_jitter) if mode == "train" else 0.0  # never in eval
@@ -280,7 +280,8 @@ class CO3DDataset(_Sampler, torch.utils.data.Dataset):
         subset_name, splits: keep only the frames of ``set_lists_<subset_name>.json`` in these
             splits (e.g. ``"synthetic", ("train",)``).
         frame_window: train draws come from this many consecutive frames (short baselines), or
-            from one of several windows per draw (a mix; see :func:`sample_frame_indices`).
+            from one of several windows per draw (a mix; see :func:`sample_frame_indices`);
+            ``None``: the whole orbit.
         load_depth: also return ``depths (C, 1, S, S)`` (nearest-neighbour crops; 0 = none).
         check_files: fail at construction if any image file is missing.
 
@@ -304,7 +305,7 @@ class CO3DDataset(_Sampler, torch.utils.data.Dataset):
         crop_jitter: float = 0.0,
         subset_name: str | None = None,
         splits: tuple[str, ...] | None = None,
-        frame_window: int | Sequence[int] | None = None,
+        frame_window: int | Sequence[int | None] | None = None,
         load_depth: bool = False,
         check_files: bool = True,
         mask_threshold: float = 0.4,
@@ -452,7 +453,7 @@ class OnTheFlyDataset(_Sampler, torch.utils.data.Dataset):
         seed: int = 0,
         margin: float = 0.1,
         crop_jitter: float = 0.0,
-        frame_window: int | Sequence[int] | None = None,
+        frame_window: int | Sequence[int | None] | None = None,
         background: str = "world",
         mask_threshold: float = 0.4,
     ) -> None:

@@ -20,8 +20,9 @@ def heldout_dataset(
     """``sequences`` sequences per category of ``split``, C views each, rendered on the fly
     with a fixed seed (``10_000 + C`` unless given).
 
-    Views span the whole orbit (RelPose's uniform protocol), or, with ``frame_window``, are a
-    fixed-seed random subset of that many consecutive orbit frames.
+    Views span the whole orbit (RelPose's uniform protocol; ``frame_window=None``), or, with
+    a ``frame_window`` of w frames, are a fixed-seed random subset of w consecutive orbit
+    frames.
 
     Returns:
         an :class:`~sparsepose_lite.data.dataset.OnTheFlyDataset` in ``"eval"`` mode, its
@@ -40,5 +41,5 @@ def heldout_dataset(
         mode="eval",
         seed=10_000 + C if seed is None else seed,
         frame_window=frame_window,
-        protocol="random" if frame_window else "uniform",
+        protocol="uniform" if frame_window is None else "random",
     )

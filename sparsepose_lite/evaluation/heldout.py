@@ -95,7 +95,8 @@ def heldout_metrics(
         image_size: input side (default: the model's ``cfg.image_size``).
         n_frames: frames per orbit.
         split: ``"test"`` (the held-out categories) or ``"train"``.
-        frame_window: views from that many consecutive orbit frames (default: the whole orbit).
+        frame_window: views from that many consecutive orbit frames (``None``, the default:
+            the whole orbit).
         synchronise: for a model, also score ``"sync"``.
         device: where the batches go.
         seed: the dataset seed (default: ``10_000 + C``, :func:`~sparsepose_lite.data.

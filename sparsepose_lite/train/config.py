@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
+from ..data.windows import check_frame_window
+
 RUN_VERSION = "sparsepose-lite-run/1"
 
 
@@ -25,9 +27,10 @@ class RunConfig:
         data: ``"on-the-fly"`` (render the world in memory) or a CO3D-format root.
         train_length: sequences per epoch of the on-the-fly dataset.
         curriculum: ``((step, frame_window), ...)``: from ``step`` on, the C frames come from
-            ``frame_window`` consecutive orbit frames (``0`` = the whole orbit). Empty: whole orbit.
-            A tuple of windows is a mix, one drawn per sequence (``(6, 40, 0)``: a third each),
-            so a stage can widen the baselines without dropping the short ones.
+            ``frame_window`` consecutive orbit frames (``None`` = the whole orbit; the text
+            forms, ``--curriculum`` and ``config.json``, spell it ``0``). Empty: whole orbit.
+            A tuple of windows is a mix, one drawn per sequence (``(6, 40, None)``: a third
+            each), so a stage can widen the baselines without dropping the short ones.
         eval_every, eval_sequences, eval_views: held-out evaluation (test categories, uniform
             protocol, fixed seeds).
         checkpoint_every: steps between checkpoints.
@@ -69,8 +72,17 @@ class RunConfig:
     init_from: str | None = None
     train_only: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        stages = tuple(
+            (int(s), check_frame_window(w, f"curriculum at step {s}")) for s, w in self.curriculum
+        )
+        object.__setattr__(self, "curriculum", stages)
+
     def to_dict(self) -> dict[str, Any]:
+        """The config as JSON-ready values (the whole orbit of a curriculum spelled ``0``, as
+        ``--curriculum`` spells it), with the version."""
         d = asdict(self)
+        d["curriculum"] = [[s, _spelled(w)] for s, w in self.curriculum]
         d["version"] = RUN_VERSION
         return d
 
@@ -88,11 +100,22 @@ class RunConfig:
             if k in d:
                 d[k] = tuple(d[k])
         if "curriculum" in d:
-            d["curriculum"] = tuple(
-                (int(s), tuple(int(v) for v in w) if isinstance(w, (list, tuple)) else int(w))
-                for s, w in d["curriculum"]
-            )
+            d["curriculum"] = tuple((int(s), _unspelled(w)) for s, w in d["curriculum"])
         return cls(**d)
+
+
+def _spelled(window):
+    """A frame window in the text forms' spelling: the whole orbit (``None``) is ``0``."""
+    if isinstance(window, tuple):
+        return [_spelled(w) for w in window]
+    return 0 if window is None else window
+
+
+def _unspelled(window):
+    """The inverse of :func:`_spelled`: ``0`` is the whole orbit, ``None``."""
+    if isinstance(window, (list, tuple)):
+        return tuple(_unspelled(w) for w in window)
+    return None if int(window) == 0 else int(window)
 
 
 # Presets: `quick` is the 10-minute laptop run; `cpu` a longer CPU run; `paper` the paper's table.
@@ -121,7 +144,7 @@ RUN_PRESETS: dict[str, RunConfig] = {
         batch_size=8,
         lr=1e-4,
         lr_decay_step=7000,
-        curriculum=((0, 6), (1500, (6, 15)), (3000, (6, 15, 40)), (5000, (6, 15, 40, 0))),
+        curriculum=((0, 6), (1500, (6, 15)), (3000, (6, 15, 40)), (5000, (6, 15, 40, None))),
         eval_every=500,
     ),
     "paper": RunConfig(
@@ -147,53 +170,50 @@ def get_run_preset(name: str, **overrides: Any) -> RunConfig:
     return replace(RUN_PRESETS[name], **overrides)
 
 
-def frame_window_at(cfg: RunConfig, step: int) -> int | tuple[int, ...] | None:
-    """The curriculum's frame window at ``step``: an int, a tuple (a mix of windows, ``0`` in
-    it = the whole orbit) or ``None`` (frames from the whole orbit)."""
-    window: int | tuple[int, ...] = 0
+def frame_window_at(cfg: RunConfig, step: int) -> int | tuple[int | None, ...] | None:
+    """The curriculum's frame window at ``step``: an int, a tuple (a mix of windows, ``None``
+    in it = the whole orbit) or ``None`` (frames from the whole orbit). A mix of one window
+    repeated is that window."""
+    window: int | tuple[int | None, ...] | None = None
     for start, w in cfg.curriculum:
         if step >= start:
-            window = tuple(int(v) for v in w) if isinstance(w, (list, tuple)) else int(w)
-    if isinstance(window, tuple):
-        if len(set(window)) == 1:
-            window = window[0]
-        else:
-            return window
-    return window or None
+            window = w
+    if isinstance(window, tuple) and len(set(window)) == 1:
+        return window[0]
+    return window
 
 
-def widest_window(window: int | tuple[int, ...] | None) -> int | None:
+def widest_window(window: int | tuple[int | None, ...] | None) -> int | None:
     """The widest finite window of a curriculum stage, the one training scores besides the
     whole orbit (``None``: the stage is the whole orbit alone).
 
-    >>> widest_window((6, 40)), widest_window((6, 40, 0)), widest_window(15), widest_window(None)
+    >>> widest_window((6, 40)), widest_window((6, 40, None)), widest_window(15), widest_window(None)
     (40, 40, 15, None)
     """
-    if window is None:
-        return None
-    finite = [w for w in (window if isinstance(window, tuple) else (window,)) if w]
+    windows = window if isinstance(window, tuple) else (window,)
+    finite = [w for w in windows if w is not None]
     return max(finite) if finite else None
 
 
-def window_label(window: int | tuple[int, ...] | None) -> str:
-    """``"6+40+0"`` for a mix, ``"15"``, ``"0"`` for the whole orbit (the train log's column).
+def window_label(window: int | tuple[int | None, ...] | None) -> str:
+    """``"6+40+0"`` for a mix, ``"15"``, ``"0"`` for the whole orbit (the train log's column,
+    in ``--curriculum``'s spelling).
 
-    >>> window_label((6, 40, 0)), window_label(15), window_label(None)
+    >>> window_label((6, 40, None)), window_label(15), window_label(None)
     ('6+40+0', '15', '0')
     """
-    if window is None:
-        return "0"
-    return "+".join(str(w) for w in window) if isinstance(window, tuple) else str(window)
+    spelled = _spelled(window)
+    return "+".join(map(str, spelled)) if isinstance(spelled, list) else str(spelled)
 
 
 def parse_curriculum(text: str) -> tuple:
-    """``"0:15,1000:0"`` -> ``((0, 15), (1000, 0))``; ``"none"`` -> ``()``. ``W1+W2+...`` is a
-    mix of windows, one drawn per sequence.
+    """``"0:15,1000:0"`` -> ``((0, 15), (1000, None))``: a window of ``0`` is the whole orbit,
+    ``None``; ``"none"`` -> ``()``. ``W1+W2+...`` is a mix of windows, one drawn per sequence.
 
     >>> parse_curriculum("0:15, 500:40,1000:0")
-    ((0, 15), (500, 40), (1000, 0))
+    ((0, 15), (500, 40), (1000, None))
     >>> parse_curriculum("0:6,500:6+40,1000:6+40+0")
-    ((0, 6), (500, (6, 40)), (1000, (6, 40, 0)))
+    ((0, 6), (500, (6, 40)), (1000, (6, 40, None)))
     """
     if text.strip().lower() in ("none", ""):
         return ()
@@ -213,4 +233,4 @@ def parse_curriculum(text: str) -> tuple:
     flat = [v for _, w in items for v in (w if isinstance(w, tuple) else (w,))]
     if min(steps) < 0 or min(flat) < 0 or steps != sorted(steps):
         raise ValueError(usage)
-    return tuple(items)
+    return tuple((s, _unspelled(w)) for s, w in items)

@@ -29,7 +29,8 @@ def evaluate_model(
     Returns ``{"rra@15/C=3": ..., "rra@15": mean over C, ...}`` for the refined output and the
     initial estimate (``init_`` prefix), and with ``synchronise`` the multi-reference
     synchronisation (``sync_`` prefix). ``frame_window`` restricts the views to that many
-    consecutive orbit frames (how a curriculum's current stage is scored).
+    consecutive orbit frames (how a curriculum's current stage is scored; ``None``: the whole
+    orbit).
     """
     from ..evaluation.heldout import heldout_metrics
 

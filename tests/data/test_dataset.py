@@ -131,9 +131,9 @@ def test_random_protocol_window():
 
 
 def test_random_protocol_mix_of_windows():
-    # a mix (6, 0): about half the draws span < 6 frames, the others the whole orbit
+    # a mix (6, None): about half the draws span < 6 frames, the others the whole orbit
     spans = [
-        np.ptp(sample_frame_indices(100, 5, np.random.default_rng(s), "random", (6, 0)))
+        np.ptp(sample_frame_indices(100, 5, np.random.default_rng(s), "random", (6, None)))
         for s in range(400)
     ]
     narrow = np.mean([sp < 6 for sp in spans])
