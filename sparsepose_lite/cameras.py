@@ -324,16 +324,22 @@ def project(
             meaningless pixels; use the returned depth to mask them).
 
     Returns:
-        ``uv (..., P, 2)`` pixel coordinates and ``depth (..., P)`` (camera-frame z).
+        ``uv (..., P, 2)`` pixel coordinates and ``depth (..., P)`` (camera-frame z), in the
+        promoted dtype of ``points``, ``K``, ``R`` and ``t`` (float32 and float64: float64).
 
     >>> K = torch.tensor([[100.0, 0, 32], [0, 100.0, 32], [0, 0, 1]])
     >>> uv, z = project(torch.tensor([[0.1, -0.2, 2.0]]), K, torch.eye(3), torch.zeros(3))
     >>> uv, z
     (tensor([[37., 22.]]), tensor([2.]))
     """
-    K = as_tensor(K, "K")
+    K, R, t = as_tensor(K, "K"), as_tensor(R, "R"), as_tensor(t, "t")
+    points = as_tensor(points, "points")
     check_shape(K, "K", (3, 3))
-    x = transform_points(R, t, as_tensor(points, "points", dtype=K.dtype))
+    dtype = K.dtype
+    for arg in (R, t, points):
+        dtype = torch.promote_types(dtype, arg.dtype)
+    K = K.to(dtype)
+    x = transform_points(R.to(dtype), t.to(dtype), points.to(dtype))
     z = x[..., 2]
     xn = x[..., :2] / z.clamp_min(eps)[..., None]
     uv = xn @ K[..., None, :2, :2].transpose(-1, -2)[..., 0, :, :] + K[..., None, :2, 2]

@@ -95,6 +95,18 @@ def test_project_hand_example_and_unproject_round_trip():
     assert torch.allclose(unproject(uv, z, K.expand(4, 3, 3), Rr, tr), pts, atol=1e-10)
 
 
+def test_project_promotes_mixed_dtypes():
+    # a float64 K (as the data loader builds it) with float32 poses and points
+    K = torch.tensor([[100.0, 0, 32], [0, 120.0, 24], [0, 0, 1]], dtype=f64)
+    R, t = torch.eye(3), torch.tensor([0.0, 0.0, 1.0])
+    X = torch.tensor([[0.2, -0.1, 1.0]])
+    for args in ((X, K, R, t), (X.double(), K.float(), R, t.double())):
+        uv, z = project(*args)
+        assert uv.dtype == z.dtype == f64
+        assert torch.allclose(uv, torch.tensor([[42.0, 18.0]], dtype=f64))  # as hand-worked above
+        assert torch.allclose(z, torch.tensor([2.0], dtype=f64))
+
+
 # --------------------------------------------------------------------- principal rays
 
 
