@@ -323,23 +323,6 @@ def test_ddp_two_ranks_on_cpu(tmp_path):
             assert torch.allclose(p.grad, r0["grads"][n], rtol=1e-4, atol=1e-7), n
 
 
-def test_cli_steps_override_scales_the_schedule():
-    import argparse
-
-    from sparsepose_lite.train import config_from_args, configure_parser
-
-    p = argparse.ArgumentParser()
-    configure_parser(p)
-    base = get_run_preset("quick")
-    cfg = config_from_args(p.parse_args(["--out", "x", "--steps", str(2 * base.steps)]))
-    assert cfg.lr_decay_step == 2 * base.lr_decay_step
-    assert [s for s, _ in cfg.curriculum] == [2 * s for s, _ in base.curriculum]
-    cfg = config_from_args(p.parse_args(["--out", "x", "--steps", "100", "--curriculum", "0:6"]))
-    assert cfg.curriculum == ((0, 6),) and cfg.lr_decay_step == round(
-        base.lr_decay_step * 100 / base.steps
-    )
-
-
 def test_init_from_starts_with_the_given_weights(tmp_path):
     cfg = tiny_config(steps=2, eval_every=100)
     train(cfg, tmp_path / "a", progress=False)
@@ -379,19 +362,6 @@ def test_init_from_may_change_the_loss_and_train_only_freezes_the_rest(tmp_path)
     assert moved == {"refiner", "loss_fn"}, moved  # the adaptive loss's alpha and c train too
     with pytest.raises(ValueError, match="unknown parts"):
         train(replace(tuned, train_only=("decoder",)), tmp_path / "c", progress=False)
-
-
-def test_set_adds_to_the_presets_switches():
-    import argparse
-
-    from sparsepose_lite.train import config_from_args, configure_parser
-
-    p = argparse.ArgumentParser()
-    configure_parser(p)
-    base = get_run_preset("quick")
-    assert base.model_overrides["encoder_input"] == "paired"
-    cfg = config_from_args(p.parse_args(["--out", "x", "--set", "robust_loss=false"]))
-    assert cfg.model_overrides == {**base.model_overrides, "robust_loss": False}
 
 
 def test_heldout_dataset_is_the_fixed_evaluation_set():

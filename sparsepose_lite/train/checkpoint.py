@@ -76,6 +76,7 @@ class Checkpointer:
         """A new run: refuse a folder that already holds one, else write ``config.json``."""
         if not self.is_main:
             return
+        self.out.mkdir(parents=True, exist_ok=True)
         if self.path.exists():
             raise ValueError(
                 f"{self.out} already holds a run; pass --resume to continue it or choose "

@@ -46,6 +46,22 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--views", metavar="LO-HI", help="range of C per sequence, e.g. 3-9")
     p.add_argument(
+        "--image-size",
+        type=int,
+        metavar="N",
+        help="input side in pixels: the crops the data makes and the model's image_size "
+        "(the preset's: 64 for quick and cpu, 224 for paper)",
+    )
+    p.add_argument(
+        "--workers", type=int, metavar="N", help="data loader processes rendering or reading data"
+    )
+    p.add_argument(
+        "--data-subset",
+        metavar="NAME",
+        help="with --data: the set lists set_lists_NAME.json whose train split is trained on "
+        "(default synthetic, what generate writes)",
+    )
+    p.add_argument(
         "--encoder",
         metavar="PATH",
         help="start from this pretrained encoder file (sparsepose-lite pretrain-encoder), frozen",
@@ -95,9 +111,17 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         ("batch_size", "batch_size"),
         ("lr", "lr"),
         ("seed", "seed"),
+        ("image_size", "image_size"),
+        ("workers", "num_workers"),
+        ("data_subset", "data_subset"),
     ):
-        if getattr(args, name) is not None:
+        if getattr(args, name, None) is not None:
             over[key] = getattr(args, name)
+    for key in ("image_size", "batch_size", "steps"):
+        if key in over and over[key] < 1:
+            raise ValueError(f"--{key.replace('_', '-')} {over[key]}: must be at least 1")
+    if over.get("num_workers", 0) < 0:
+        raise ValueError(f"--workers {over['num_workers']}: must be 0 or more")
     if getattr(args, "curriculum", None):
         over["curriculum"] = parse_curriculum(args.curriculum)
     if getattr(args, "views", None):
@@ -124,6 +148,11 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
             if "=" not in item:
                 raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
             k, v = item.split("=", 1)
+            if k.strip() == "image_size":
+                raise ValueError(
+                    f"--set {item}: the input side is one setting, --image-size {v.strip()} "
+                    "(it sizes both the crops and the model)"
+                )
             mo[k.strip()] = _parse_value(v)
     preset = get_run_preset(args.preset)
     if mo:  # on top of the preset's own switches

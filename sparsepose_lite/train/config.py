@@ -23,9 +23,15 @@ class RunConfig:
         lr, lr_decay_step, lr_decay_factor: Adam and the one-step decay of the paper.
         grad_clip: max gradient norm (0 = off). A guard, not in the paper.
         views: (lo, hi) range of C per sequence (the paper: 3..9).
-        image_size: input side.
-        data: ``"on-the-fly"`` (render the world in memory) or a CO3D-format root.
-        train_length: sequences per epoch of the on-the-fly dataset.
+        image_size: input side: the side of the crops the data makes and the model's
+            ``image_size`` (one setting: ``model_overrides`` may not hold it).
+        data: ``"on-the-fly"`` (render the world in memory) or a CO3D-format root, of which
+            the run trains on the train-split sequences of its set lists.
+        data_subset: which set lists of a root say the splits:
+            ``<category>/set_lists/set_lists_<data_subset>.json`` (``"synthetic"``, what
+            ``sparsepose-lite generate`` writes; real CO3D has e.g. ``"fewview_dev"``).
+        train_length: sequences per epoch of the on-the-fly dataset (a root's epoch is all
+            its training sequences).
         curriculum: ``((step, frame_window), ...)``: from ``step`` on, the C frames come from
             ``frame_window`` consecutive orbit frames (``None`` = the whole orbit; the text
             forms, ``--curriculum`` and ``config.json``, spell it ``0``). Empty: whole orbit.
@@ -59,6 +65,7 @@ class RunConfig:
     views: tuple[int, int] = (3, 9)
     image_size: int = 64
     data: str = "on-the-fly"
+    data_subset: str = "synthetic"
     train_length: int = 4000
     n_frames: int = 100
     curriculum: tuple = ()
@@ -73,6 +80,12 @@ class RunConfig:
     train_only: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        if "image_size" in self.model_overrides:
+            raise ValueError(
+                f"model_overrides: image_size={self.model_overrides['image_size']!r}; the input "
+                "side is the run's image_size (--image-size), which sizes both the crops and "
+                "the model"
+            )
         stages = tuple(
             (int(s), check_frame_window(w, f"curriculum at step {s}")) for s, w in self.curriculum
         )

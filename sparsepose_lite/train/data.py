@@ -4,13 +4,15 @@ run sees the same batches as an uninterrupted one."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from .config import RunConfig
 
 
 def training_dataset(cfg: RunConfig, window, rank: int = 0):
-    """The training sequences of ``cfg.data`` (the on-the-fly world or a CO3D-format root), C
-    views each, drawn from ``window`` (a curriculum stage's frame window); rank ``rank`` of a
-    distributed run draws its own."""
+    """The training sequences of ``cfg.data`` (the on-the-fly world's train categories, or the
+    train-split sequences of a CO3D-format root), C views each, drawn from ``window`` (a
+    curriculum stage's frame window); rank ``rank`` of a distributed run draws its own."""
     from ..data.dataset import CO3DDataset, OnTheFlyDataset
 
     if cfg.data == "on-the-fly":
@@ -26,12 +28,68 @@ def training_dataset(cfg: RunConfig, window, rank: int = 0):
         )
     return CO3DDataset(
         cfg.data,
+        categories=train_categories(cfg.data, cfg.data_subset),
         num_views=cfg.views,
         image_size=cfg.image_size,
         mode="train",
         seed=cfg.seed * 1000 + rank,
+        subset_name=cfg.data_subset,
+        splits=("train",),
         frame_window=window,
     )
+
+
+def train_categories(root: str, subset: str) -> list[str]:
+    """The categories of a CO3D-format ``root`` whose set lists ``set_lists_<subset>.json``
+    name train-split frames.
+
+    Raises:
+        FileNotFoundError: a category has no such set lists (the message names
+            ``--data-subset``).
+        ValueError: no category has a train split (a root of the test split alone).
+    """
+    from ..data import co3d
+
+    cats = []
+    for c in co3d.list_categories(root):
+        path = Path(root) / c / co3d.SET_LISTS_DIR / f"set_lists_{subset}.json"
+        try:
+            lists = co3d.load_set_list(root, c, subset)
+        except FileNotFoundError:
+            raise FileNotFoundError(
+                f"--data {root}: {path} not found; training reads the train split of a root's "
+                f"set lists: pass --data-subset NAME for set_lists_NAME.json"
+            ) from None
+        if lists.get("train"):
+            cats.append(c)
+    if not cats:
+        raise ValueError(
+            f"--data {root}: no train-split sequences in its set_lists_{subset}.json (a root "
+            "of the test split alone?); add some with sparsepose-lite generate --split train"
+        )
+    return cats
+
+
+def describe(cfg: RunConfig, ds) -> str:
+    """One line saying what the run trains on (how many sequences, from where).
+
+    Raises:
+        ValueError: fewer sequences than a batch (no batch could be drawn).
+    """
+    if cfg.data == "on-the-fly":
+        what = f"{len(ds)} sequences per epoch rendered on the fly from the train categories"
+    else:
+        cats = len({s.category for s in ds.sequences})
+        what = (
+            f"the {len(ds)} train-split sequences of {cats} categories of {cfg.data} "
+            f"(set_lists_{cfg.data_subset}.json)"
+        )
+    if len(ds) < cfg.batch_size:
+        raise ValueError(
+            f"training data: {what}, fewer than a batch of {cfg.batch_size}; pass --batch-size "
+            f"{len(ds)} or less, or more data"
+        )
+    return f"training on {what}"
 
 
 def epoch_loader(cfg: RunConfig, ds, step: int, steps_per_epoch: int, rank: int = 0):

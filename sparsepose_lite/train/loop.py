@@ -71,10 +71,9 @@ def train(
 def _train_until_done(run: Run, bar, deadline: float | None) -> dict[str, float]:
     """Steps until ``cfg.steps`` or the deadline (then a checkpoint); the dataset is rebuilt
     when the curriculum's window changes. Returns the last held-out evaluation."""
-    cfg, rank = run.cfg, run.procs.rank
-    steps_per_epoch = max(1, cfg.train_length // cfg.batch_size)
+    cfg, rank, ds = run.cfg, run.procs.rank, run.data
+    steps_per_epoch = len(ds) // cfg.batch_size  # >= 1: prepare_run refuses smaller data
     window = frame_window_at(cfg, run.step)
-    ds = training_dataset(cfg, window, rank)
     run.model.train()
     last_eval: dict[str, float] = {}
 

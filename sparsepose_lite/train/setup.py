@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from .checkpoint import Checkpointer
-from .config import RunConfig
+from .config import RunConfig, frame_window_at
+from .data import describe, training_dataset
 
 
 @dataclass(frozen=True)
@@ -63,15 +64,26 @@ def model_config(cfg: RunConfig):
     """The run's :class:`~sparsepose_lite.model.config.SparsePoseConfig`: the model preset, the
     run's input side, then the overrides (through ``from_dict``, which validates them and turns
     JSON lists back into tuples)."""
+    import importlib
+
     from ..model.config import SparsePoseConfig, get_preset
 
-    return SparsePoseConfig.from_dict(
+    model_cfg = SparsePoseConfig.from_dict(
         {
             **get_preset(cfg.model_preset).to_dict(),
             "image_size": cfg.image_size,
             **cfg.model_overrides,
         }
     )
+    if model_cfg.encoder == "dino":
+        try:
+            importlib.import_module("timm")
+        except ImportError:
+            raise ValueError(
+                "encoder 'dino' needs timm, which is not installed: "
+                "pip install 'sparsepose-lite[dino]'"
+            ) from None
+    return model_cfg
 
 
 def _load_init_weights(model, cfg: RunConfig) -> None:
@@ -133,7 +145,8 @@ class Run:
     """Everything the loop works on. ``step`` and ``train_seconds`` advance as it trains.
 
     ``model`` is the bare model (its loss, its checkpoints); ``net`` is what the forward pass
-    calls (the DistributedDataParallel wrapper when distributed, else ``model``).
+    calls (the DistributedDataParallel wrapper when distributed, else ``model``). ``data`` is
+    the training dataset of the curriculum stage the run starts in.
     """
 
     cfg: RunConfig
@@ -147,20 +160,21 @@ class Run:
     sched: Any
     point_gen: Any
     checkpointer: Checkpointer
+    data: Any
     step: int = 0
     train_seconds: float = 0.0
 
 
 def prepare_run(cfg: RunConfig, out_dir: str | Path, device: str, resume: bool) -> Run:
     """Set up a run as :func:`~sparsepose_lite.train.train` documents its arguments: a new run
-    folder (refused if it already holds a run) or the resumed state of ``out_dir``."""
+    folder (refused if it already holds a run) or the resumed state of ``out_dir``. Training
+    data that cannot fill a batch is refused before the folder is written; the main process
+    prints what the run trains on."""
     import torch
 
     procs = Processes.from_environment()
     dev = init_device(device, procs)
     out = Path(out_dir)
-    if procs.is_main:
-        out.mkdir(parents=True, exist_ok=True)
     model = build_model(cfg, resume).to(dev)
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=cfg.lr)
@@ -171,11 +185,17 @@ def prepare_run(cfg: RunConfig, out_dir: str | Path, device: str, resume: bool) 
     point_gen = torch.Generator(device=dev).manual_seed(cfg.seed * 1000 + 17 + procs.rank)
     ckpt = Checkpointer(cfg, out, model, opt, sched, point_gen, procs.is_main)
     step, seconds = ckpt.resume(dev) if resume else (0, 0.0)
+    data = training_dataset(cfg, frame_window_at(cfg, step), procs.rank)
+    about = describe(cfg, data)
     if not resume:
         ckpt.start()
+    if procs.is_main:
+        print(about)
     net = model
     if procs.distributed:
         net = torch.nn.parallel.DistributedDataParallel(
             model, device_ids=[procs.local_rank] if dev.type == "cuda" else None
         )
-    return Run(cfg, out, procs, dev, model, net, params, opt, sched, point_gen, ckpt, step, seconds)
+    return Run(
+        cfg, out, procs, dev, model, net, params, opt, sched, point_gen, ckpt, data, step, seconds
+    )

@@ -1,0 +1,137 @@
+"""``sparsepose-lite train``'s inputs: the flags' mapping onto the run config, one input side,
+the training data of a CO3D-format root, and bad input refused with one line."""
+
+import argparse
+import os
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from sparsepose_lite.cli import main
+from sparsepose_lite.train import (
+    RunConfig,
+    config_from_args,
+    configure_parser,
+    get_run_preset,
+    train,
+)
+from sparsepose_lite.train.data import training_dataset
+from sparsepose_lite.world import TEST_CATEGORIES, TRAIN_CATEGORIES
+from tests.test_train import tiny_config
+
+SAMPLE = str(Path(__file__).parent.parent / "data" / "synthetic" / "sample")
+
+
+def args_of(*argv):
+    p = argparse.ArgumentParser()
+    configure_parser(p)
+    return config_from_args(p.parse_args(["--out", "x", *argv]))
+
+
+def test_cli_steps_override_scales_the_schedule():
+    base = get_run_preset("quick")
+    cfg = args_of("--steps", str(2 * base.steps))
+    assert cfg.lr_decay_step == 2 * base.lr_decay_step
+    assert [s for s, _ in cfg.curriculum] == [2 * s for s, _ in base.curriculum]
+    cfg = args_of("--steps", "100", "--curriculum", "0:6")
+    assert cfg.curriculum == ((0, 6),) and cfg.lr_decay_step == round(
+        base.lr_decay_step * 100 / base.steps
+    )
+
+
+def test_set_adds_to_the_presets_switches():
+    base = get_run_preset("quick")
+    assert base.model_overrides["encoder_input"] == "paired"
+    cfg = args_of("--set", "robust_loss=false")
+    assert cfg.model_overrides == {**base.model_overrides, "robust_loss": False}
+
+
+def test_image_size_workers_and_data_subset_flags():
+    assert get_run_preset("quick").num_workers == 1
+    cfg = args_of("--image-size", "96", "--workers", "3", "--data-subset", "fewview_dev")
+    assert (cfg.image_size, cfg.num_workers, cfg.data_subset) == (96, 3, "fewview_dev")
+    assert "image_size" not in cfg.model_overrides
+    assert args_of("--workers", "0").num_workers == 0
+    for argv, message in (
+        (("--image-size", "0"), "--image-size 0: must be at least 1"),
+        (("--workers", "-1"), "--workers -1: must be 0 or more"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            args_of(*argv)
+
+
+def test_the_input_side_is_one_setting():
+    with pytest.raises(ValueError, match="--set image_size=96: the input side is one setting, "):
+        args_of("--set", "image_size=96")
+    with pytest.raises(ValueError, match=r"model_overrides: image_size=96; .*--image-size"):
+        RunConfig(model_overrides={"image_size": 96})
+
+
+def test_a_96_px_run_feeds_the_model_96_px_crops(tmp_path, monkeypatch):
+    import torch
+
+    from sparsepose_lite.model import SparsePose
+
+    sides, forward = [], SparsePose.forward
+
+    def spy(self, images, *args, **kw):
+        sides.append((self.cfg.image_size, *images.shape[-2:]))
+        return forward(self, images, *args, **kw)
+
+    monkeypatch.setattr(SparsePose, "forward", spy)
+    cfg = tiny_config(steps=1, eval_every=100, image_size=96)
+    train(cfg, tmp_path / "run", progress=False)
+    # the training step and the held-out evaluation both see 96-px crops in a 96-px model
+    assert len(sides) >= 2 and set(sides) == {(96, 96, 96)}, set(sides)
+    saved = torch.load(tmp_path / "run" / "model.pt", weights_only=True)
+    assert saved["config"]["image_size"] == 96
+
+
+def test_dino_without_timm_is_one_line_naming_the_extra(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "timm", None)  # importing timm now fails
+    out = tmp_path / "run"
+    argv = ["train", "--preset", "paper", "--out", str(out), "--set", "encoder=dino"]
+    assert main(argv + ["--set", "encoder_weights=dino.pth", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "pip install 'sparsepose-lite[dino]'" in err, err
+    assert not out.exists()
+
+
+# ----------------------------------------------------------------------------- a CO3D root
+
+
+def test_a_root_trains_on_its_train_split_only(tmp_path, capsys):
+    # the committed sample holds both splits: 16 train sequences, 16 held-out ones
+    cfg = tiny_config(data=SAMPLE, steps=10, batch_size=2, train_length=4000, eval_every=100)
+    ds = training_dataset(cfg, None)
+    assert {s.category for s in ds.sequences} == set(TRAIN_CATEGORIES) and len(ds) == 16
+    # more steps than one pass over the root (8 batches of 2) finish: the epoch is the root's
+    r = train(cfg, tmp_path / "run", progress=False, max_minutes=3)
+    assert r["step"] == 10
+    out = capsys.readouterr().out
+    assert f"training on the 16 train-split sequences of 16 categories of {SAMPLE}" in out
+
+
+def test_a_root_that_cannot_fill_a_batch_is_refused_before_writing(tmp_path):
+    cfg = tiny_config(data=SAMPLE, batch_size=17)
+    with pytest.raises(ValueError, match="fewer than a batch of 17; pass --batch-size 16 or less"):
+        train(cfg, tmp_path / "run", progress=False)
+    assert not (tmp_path / "run").exists()
+    # nor the on-the-fly world with fewer sequences per epoch than a batch
+    with pytest.raises(ValueError, match="fewer than a batch of 4"):
+        train(replace(tiny_config(), train_length=3, batch_size=4), tmp_path / "b", progress=False)
+
+
+def test_a_root_without_a_train_split_or_its_set_lists_is_named(tmp_path):
+    test_only = tmp_path / "test_only"
+    test_only.mkdir()
+    for c in TEST_CATEGORIES:
+        os.symlink(Path(SAMPLE, c).resolve(), test_only / c)
+    with pytest.raises(ValueError, match="no train-split sequences in its set_lists_synthetic"):
+        train(tiny_config(data=str(test_only)), tmp_path / "a", progress=False)
+    with pytest.raises(
+        FileNotFoundError, match="set_lists_fewview_dev.json not found; .*--data-subset"
+    ):
+        train(tiny_config(data=SAMPLE, data_subset="fewview_dev"), tmp_path / "b", progress=False)
