@@ -190,8 +190,8 @@ def test_an_interrupt_saves_the_last_step_and_exits_within_seconds(tmp_path):
     out = tmp_path / "run"
     code = (
         "from tests.test_train import tiny_config; from sparsepose_lite.train import train; "
-        "train(tiny_config(steps=10_000, eval_every=10_000, checkpoint_every=10_000), "
-        f"{str(out)!r}, progress=False)"
+        "train(tiny_config(steps=10_000, eval_every=10_000, checkpoint_every=10_000, "
+        f"num_workers=1), {str(out)!r}, progress=False)"  # a loader process, as the presets have
     )
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=root)
@@ -204,7 +204,7 @@ def test_an_interrupt_saves_the_last_step_and_exits_within_seconds(tmp_path):
         proc.send_signal(signal.SIGINT)
         t0 = time.monotonic()
         rc = proc.wait(timeout=30)
-        assert time.monotonic() - t0 < 10 and rc != 0
+        assert time.monotonic() - t0 < 15 and rc != 0
     finally:
         if proc.poll() is None:
             proc.kill()

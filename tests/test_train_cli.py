@@ -103,7 +103,7 @@ def test_dino_without_timm_is_one_line_naming_the_extra(tmp_path, monkeypatch, c
 
 
 def test_a_root_trains_on_its_train_split_only(tmp_path, capsys):
-    # the committed sample holds both splits: 16 train sequences, 16 held-out ones
+    # the committed sample holds both splits: one sequence per train category, and held-out ones
     cfg = tiny_config(data=SAMPLE, steps=10, batch_size=2, train_length=4000, eval_every=100)
     ds = training_dataset(cfg, None)
     assert {s.category for s in ds.sequences} == set(TRAIN_CATEGORIES) and len(ds) == 16
