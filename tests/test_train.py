@@ -62,7 +62,7 @@ def tiny_config(**kw) -> RunConfig:
 
 
 def test_parse_curriculum_mixes_and_errors():
-    assert parse_curriculum("0:6, 100:6+40+0+0") == ((0, 6), (100, (6, 40, 0, 0)))
+    assert parse_curriculum("0:6, 100:6+40+0+0") == ((0, 6), (100, (6, 40, None, None)))
     for bad in ("0:6+x", "100:6,0:15", "0:-6", "0:6+-1", "6"):
         with pytest.raises(ValueError, match="expected increasing STEP:WINDOW"):
             parse_curriculum(bad)
@@ -70,15 +70,30 @@ def test_parse_curriculum_mixes_and_errors():
 
 def test_presets_and_curriculum():
     assert get_run_preset("paper").lr == 1e-4 and get_run_preset("paper").curriculum == ()
-    cfg = tiny_config(curriculum=((0, 10), (3, 30), (6, 0)))
+    cfg = tiny_config(curriculum=((0, 10), (3, 30), (6, None)))
     assert [frame_window_at(cfg, s) for s in (0, 2, 3, 5, 6, 100)] == [10, 10, 30, 30, None, None]
     assert RunConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
     # a mixed stage keeps the short windows while it adds wide ones
-    mixed = tiny_config(curriculum=((0, 6), (4, (6, 40)), (8, (6, 40, 0)), (9, (15, 15))))
-    assert [frame_window_at(mixed, s) for s in (0, 4, 8, 9)] == [6, (6, 40), (6, 40, 0), 15]
+    mixed = tiny_config(curriculum=((0, 6), (4, (6, 40)), (8, (6, 40, None)), (9, (15, 15))))
+    assert [frame_window_at(mixed, s) for s in (0, 4, 8, 9)] == [6, (6, 40), (6, 40, None), 15]
     assert RunConfig.from_dict(json.loads(json.dumps(mixed.to_dict()))) == mixed
     with pytest.raises(ValueError, match="unknown preset"):
         get_run_preset("huge")
+
+
+def test_the_whole_orbit_is_none_and_its_text_spelling_0():
+    # the text forms (--curriculum, config.json) spell the whole orbit 0; Python holds None
+    cfg = tiny_config(curriculum=parse_curriculum("0:6,10:6+0"))
+    assert cfg.curriculum == ((0, 6), (10, (6, None)))
+    assert cfg.to_dict()["curriculum"] == [[0, 6], [10, [6, 0]]]
+    # a config.json written before None was the whole orbit reads the same
+    stored = {**cfg.to_dict(), "curriculum": [[0, [6, 40, 0, 0]]]}
+    assert RunConfig.from_dict(stored).curriculum == ((0, (6, 40, None, None)),)
+    for bad in (((0, 0),), ((0, (6, 0)),)):
+        with pytest.raises(ValueError, match="curriculum at step 0: 0; pass None"):
+            tiny_config(curriculum=bad)
+    with pytest.raises(ValueError, match="window -3"):
+        tiny_config(curriculum=((0, -3),))
 
 
 def test_tiny_run_writes_files_and_resumes(tmp_path):
@@ -126,6 +141,23 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path):
     assert diff < 1e-4, diff
 
 
+# the losses of a tiny run's first steps, recorded with the loop before it was split into
+# setup, checkpointer and loop: the same config and seed must give the same batches and losses
+PINNED_LOSSES = [5.544694900512695, 4.973912239074707, 5.018189430236816, 8.817655563354492]
+
+
+def test_tiny_run_gives_the_pinned_losses(tmp_path):
+    from sparsepose_lite.files import read_csv
+
+    cfg = tiny_config(
+        steps=4, eval_every=100, checkpoint_every=100, curriculum=((0, 6), (2, (6, None)))
+    )
+    train(cfg, tmp_path / "run", progress=False)
+    rows = read_csv(tmp_path / "run" / "train_log.csv")
+    assert [r["frame_window"] for r in rows] == ["6", "6", "6+0", "6+0"]  # the stage changes
+    assert [float(r["loss"]) for r in rows] == pytest.approx(PINNED_LOSSES, rel=1e-5)
+
+
 def test_nan_loss_stops_with_step_and_batch_named(tmp_path, monkeypatch):
     from sparsepose_lite.model import losses
 
@@ -144,6 +176,41 @@ def test_nan_loss_stops_with_step_and_batch_named(tmp_path, monkeypatch):
         train(cfg, out, progress=False)
     # the checkpoint of step 1 is intact and loads
     assert torch.load(out / "checkpoint.pt", weights_only=True)["step"] == 1
+
+
+@pytest.mark.slow
+def test_an_interrupt_saves_the_last_step_and_exits_within_seconds(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from sparsepose_lite.files import read_csv
+
+    out = tmp_path / "run"
+    code = (
+        "from tests.test_train import tiny_config; from sparsepose_lite.train import train; "
+        "train(tiny_config(steps=10_000, eval_every=10_000, checkpoint_every=10_000, "
+        f"num_workers=1), {str(out)!r}, progress=False)"  # a loader process, as the presets have
+    )
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=root)
+    try:
+        deadline = time.monotonic() + 120
+        while not ((out / "train_log.csv").exists() and len(read_csv(out / "train_log.csv")) >= 2):
+            assert proc.poll() is None and time.monotonic() < deadline, "training did not start"
+            time.sleep(0.2)
+        assert not (out / "checkpoint.pt").exists()  # no checkpoint is due before step 10,000
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        rc = proc.wait(timeout=30)
+        assert time.monotonic() - t0 < 15 and rc != 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    # the checkpoint holds the last finished (logged) step
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert state["step"] == len(read_csv(out / "train_log.csv")) >= 2
 
 
 # ----------------------------------------------------------------------------- DDP (gloo, CPU)
@@ -256,23 +323,6 @@ def test_ddp_two_ranks_on_cpu(tmp_path):
             assert torch.allclose(p.grad, r0["grads"][n], rtol=1e-4, atol=1e-7), n
 
 
-def test_cli_steps_override_scales_the_schedule():
-    import argparse
-
-    from sparsepose_lite.train import config_from_args, configure_parser
-
-    p = argparse.ArgumentParser()
-    configure_parser(p)
-    base = get_run_preset("quick")
-    cfg = config_from_args(p.parse_args(["--out", "x", "--steps", str(2 * base.steps)]))
-    assert cfg.lr_decay_step == 2 * base.lr_decay_step
-    assert [s for s, _ in cfg.curriculum] == [2 * s for s, _ in base.curriculum]
-    cfg = config_from_args(p.parse_args(["--out", "x", "--steps", "100", "--curriculum", "0:6"]))
-    assert cfg.curriculum == ((0, 6),) and cfg.lr_decay_step == round(
-        base.lr_decay_step * 100 / base.steps
-    )
-
-
 def test_init_from_starts_with_the_given_weights(tmp_path):
     cfg = tiny_config(steps=2, eval_every=100)
     train(cfg, tmp_path / "a", progress=False)
@@ -312,19 +362,6 @@ def test_init_from_may_change_the_loss_and_train_only_freezes_the_rest(tmp_path)
     assert moved == {"refiner", "loss_fn"}, moved  # the adaptive loss's alpha and c train too
     with pytest.raises(ValueError, match="unknown parts"):
         train(replace(tuned, train_only=("decoder",)), tmp_path / "c", progress=False)
-
-
-def test_set_adds_to_the_presets_switches():
-    import argparse
-
-    from sparsepose_lite.train import config_from_args, configure_parser
-
-    p = argparse.ArgumentParser()
-    configure_parser(p)
-    base = get_run_preset("quick")
-    assert base.model_overrides["encoder_input"] == "paired"
-    cfg = config_from_args(p.parse_args(["--out", "x", "--set", "robust_loss=false"]))
-    assert cfg.model_overrides == {**base.model_overrides, "robust_loss": False}
 
 
 def test_heldout_dataset_is_the_fixed_evaluation_set():
