@@ -1,10 +1,10 @@
 """Images per second of ``sparsepose-lite generate`` (render + encode + write), at 64² and 128².
 
-    .venv/bin/python benchmarks/bench_generate.py                 # ~2,000 frames per size
-    .venv/bin/python benchmarks/bench_generate.py --full    # the issue's target: 10,000 at 64²
+    python benchmarks/bench_generate.py          # ~2,000 frames per size
+    python benchmarks/bench_generate.py --full   # the target: 10,000 at 64²
 
 Each size is run ``--repeats`` times into a fresh temporary folder (deleted afterwards); the
-table reports the median. Target (issue 3): 10,000 training frames at 64² in under a minute on
+table reports the median. Target: 10,000 training frames at 64² in under a minute on
 a 2-core CPU, i.e. at least 167 images/s. The "render only" column is the world's renderer in
 this process, one thread, for the same frames: the gap to it is the cost of encoding and
 writing (spread over ``--workers`` processes in ``generate``).
@@ -51,7 +51,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=100, help="frames per sequence")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=1)
-    ap.add_argument("--full", action="store_true", help="10,000 frames at 64² (the issue's target)")
+    ap.add_argument("--full", action="store_true", help="10,000 frames at 64² (the target)")
     ap.add_argument("--no-render-only", action="store_true", help="skip the render-only column")
     args = ap.parse_args()
     if args.full:

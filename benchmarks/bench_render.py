@@ -11,7 +11,7 @@ slower than one when other processes share the two cores (measured here: 118 vs 
 images/s at 64^2 under a load average of 4). The benchmark therefore sets
 ``OMP_WAIT_POLICY=PASSIVE`` before torch starts, unless told otherwise (``--omp-wait``).
 
-    python benchmarks/bench_render.py                 # 64 and 128, the issue's targets
+    python benchmarks/bench_render.py                 # 64 and 128, the targets
     python benchmarks/bench_render.py --sizes 64 128 256 512 --threads 2
     python benchmarks/bench_render.py --omp-wait inherit   # whatever the environment says
 """

@@ -232,7 +232,7 @@ def dense_control(
     """COLMAP on a dense orbit: ``n_frames`` frames of one synthetic sequence, in frame order.
 
     This is the evidence that the classical baseline is fair: the same pipeline that fails on
-    3-9 wide-baseline views registers a dense video. (Issue 5's target: at least 90% of 50
+    3-9 wide-baseline views registers a dense video. (The target: at least 90% of 50
     frames registered, RRA@15 of at least 90%.) The orbit is the world's own (180-360 degrees
     of arc), sampled with ``n_frames`` frames.
 

@@ -60,7 +60,7 @@ def test_dense_control_on_an_easy_sequence():
 
 
 @pytest.mark.slow  # about 25 s on two idle cores (render 50 frames at 512 px, then COLMAP)
-def test_dense_control_on_the_world_meets_the_issue_target():
+def test_dense_control_on_the_world_meets_its_target():
     from sparsepose_lite.world import TEST_CATEGORIES
 
     out = dense_control(TEST_CATEGORIES[0], seed=0, n_frames=50, image_size=512)
