@@ -51,6 +51,16 @@ def check_inputs(images: torch.Tensor, K: torch.Tensor, mask: torch.Tensor) -> N
         raise ValueError("each sequence needs at least 2 real views")
 
 
+def check_start(R: torch.Tensor, t: torch.Tensor, mask: torch.Tensor) -> None:
+    """Shape checks of starting poses for ``mask (B, C)``; ``ValueError`` naming the problem."""
+    B, C = mask.shape
+    if R.shape != (B, C, 3, 3) or t.shape != (B, C, 3):
+        raise ValueError(
+            f"start: expected R {(B, C, 3, 3)} and t {(B, C, 3)}, got {tuple(R.shape)} and "
+            f"{tuple(t.shape)}"
+        )
+
+
 class SparsePose(nn.Module):
     """The two-stage SparsePose model (Sinha et al., CVPR 2023).
 
@@ -113,6 +123,7 @@ class SparsePose(nn.Module):
         K: torch.Tensor | None = None,
         mask: torch.Tensor | None = None,
         generator: torch.Generator | None = None,
+        start: tuple[torch.Tensor, torch.Tensor] | None = None,
     ) -> dict[str, torch.Tensor]:
         """Predict canonical-frame poses.
 
@@ -122,6 +133,11 @@ class SparsePose(nn.Module):
             K: ``(B, C, 3, 3)`` pixel intrinsics of the ``(H, W)`` images.
             mask: ``(B, C)`` bool, True for real views; default all True.
             generator: random source of the refiner's sample points.
+            start: optional ``(R (B, C, 3, 3), t (B, C, 3))`` canonical poses (camera 0 at the
+                identity) for the refiner to start from instead of the initializer's estimate
+                (a departure: the paper always starts from ``T_init``; poses from another stage,
+                or perturbed true poses when the refiner is trained or studied alone). Step 0 of
+                the output is then ``start`` and there is no ``q_init``.
 
         Returns:
             dict with ``R_init (B, C, 3, 3)``, ``t_init (B, C, 3)``, ``q_init (B, C, 4)``, the
@@ -140,7 +156,12 @@ class SparsePose(nn.Module):
         check_inputs(images, K, mask)
         K = K.to(images.dtype)
         fmap, gvec = self.encode(images, mask)
-        R0, t0, q0 = self.initializer(gvec, mask)
+        if start is None:
+            R0, t0, q0 = self.initializer(gvec, mask)
+        else:
+            R0, t0 = (x.to(images.dtype) for x in start)
+            check_start(R0, t0, mask)
+            q0 = None
         R_list, t_list = [R0], [t0]
         if self.refiner is not None:
             source = self.refine_source(images, fmap)
@@ -148,12 +169,14 @@ class SparsePose(nn.Module):
                 R_list.append(R)
                 t_list.append(t)
         R_steps, t_steps = torch.stack(R_list), torch.stack(t_list)
-        return {
+        out = {
             "R_init": R0,
             "t_init": t0,
-            "q_init": q0,
             "R_steps": R_steps,
             "t_steps": t_steps,
             "R": R_steps[-1],
             "t": t_steps[-1],
         }
+        if q0 is not None:
+            out["q_init"] = q0
+        return out
