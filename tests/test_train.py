@@ -396,3 +396,25 @@ def test_evaluate_model_feeds_the_model_its_own_input_size(monkeypatch):
     assert cfg.image_size == 64
     res = evaluate_model(model, cfg, "cpu")
     assert sizes == [32] and 0.0 <= res["rra@15"] <= 1.0
+
+
+def test_a_refiner_trained_from_perturbed_truth_is_scored_from_perturbed_truth(tmp_path):
+    """--refine-start perturbed: training and the held-out evaluation both start the refiner
+    at the true poses turned by |N(0, 15)| degrees, so the 'init' metrics are those starts:
+    most pairs within 30 degrees (an untrained initializer on the whole orbit gets few), the
+    same from one evaluation to the next (fixed seeds)."""
+    from sparsepose_lite.train import RunConfig, evaluate_model, train
+    from sparsepose_lite.model import load_model
+
+    cfg = RunConfig(
+        model_preset="quick", steps=2, batch_size=2, eval_every=2, eval_sequences=1,
+        eval_views=(3,), views=(3, 3), train_length=8, checkpoint_every=2,
+        refine_start="perturbed", start_rot_deg=15.0, start_trans=0.0,
+        model_overrides={"refine_steps": 1, "n_points": 8},
+    )  # fmt: skip
+    train(cfg, tmp_path / "run", progress=False)
+    model = load_model(tmp_path / "run" / "model.pt")
+    a, b = evaluate_model(model, cfg, "cpu"), evaluate_model(model, cfg, "cpu")
+    assert a["init_rra@30"] == b["init_rra@30"]
+    # a start within |N(0, 15)| of the truth: every pair well within 90 degrees
+    assert a["init_rra@30"] > 0.5

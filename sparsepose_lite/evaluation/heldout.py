@@ -25,16 +25,26 @@ from ..data.heldout import heldout_dataset
 PoseSets = Callable[[dict[str, Any], Any], dict[str, tuple[Any, Any]]]
 
 
-def model_pose_sets(model, synchronise: bool = False) -> PoseSets:
+def model_pose_sets(
+    model, synchronise: bool = False, start: tuple[float, float] | None = None
+) -> PoseSets:
     """The pose sets of a SparsePose-like ``model`` (``model(images, K, mask, generator=)``
     returning ``R, t, R_init, t_init``): ``""`` (refined), ``"init"`` (the initial estimate)
     and, with ``synchronise``, ``"sync"`` (every view as the reference once,
-    :func:`sparsepose_lite.model.synchronise.synchronised_poses`)."""
+    :func:`sparsepose_lite.model.synchronise.synchronised_poses`).
+
+    With ``start = (rot_deg, trans)`` the refiner starts from the true poses perturbed by
+    :func:`sparsepose_lite.model.start_poses.perturb_poses` (drawn from ``generator``), and
+    ``"init"`` is that start."""
 
     def pose_sets(batch: dict[str, Any], generator) -> dict[str, tuple[Any, Any]]:
+        from ..model.start_poses import perturb_poses
         from ..model.synchronise import synchronised_poses
 
-        out = model(batch["images"], batch["K"], batch["mask"], generator=generator)
+        given = None
+        if start is not None:
+            given = perturb_poses(batch["R"], batch["t"], batch["mask"], *start, generator)
+        out = model(batch["images"], batch["K"], batch["mask"], generator=generator, start=given)
         sets = {"": (out["R"], out["t"]), "init": (out["R_init"], out["t_init"])}
         if synchronise:
             sync = synchronised_poses(model, batch["images"], batch["K"], batch["mask"], generator)
@@ -83,6 +93,7 @@ def heldout_metrics(
     device: Any = "cpu",
     seed: int | None = None,
     batch_size: int = 8,
+    start: tuple[float, float] | None = None,
 ) -> dict[str, float]:
     """Scores of ``predict`` on the held-out sequences (module docstring).
 
@@ -102,6 +113,7 @@ def heldout_metrics(
         seed: the dataset seed (default: ``10_000 + C``, :func:`~sparsepose_lite.data.
             heldout.heldout_dataset`).
         batch_size: sequences per forward pass.
+        start: for a model, refine from perturbed true poses (:func:`model_pose_sets`).
 
     Returns:
         ``{f"{prefix}{metric}/C={C}": value, ..., f"{prefix}{metric}": mean over C}``, where
@@ -117,7 +129,7 @@ def heldout_metrics(
         image_size = getattr(getattr(predict, "cfg", None), "image_size", None)
         if image_size is None:
             raise ValueError("heldout_metrics: give image_size (predict has no cfg.image_size)")
-    pose_sets = model_pose_sets(predict, synchronise) if is_model else predict
+    pose_sets = model_pose_sets(predict, synchronise, start) if is_model else predict
     was_training = predict.training if is_model else False
     if is_model:
         predict.eval()

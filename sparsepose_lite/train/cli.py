@@ -15,15 +15,7 @@ from .loop import train
 
 
 def configure_parser(p: argparse.ArgumentParser) -> None:
-    src = p.add_mutually_exclusive_group()
-    src.add_argument(
-        "--data", help="a CO3D-format root (this world's `generate` output or real CO3D)"
-    )
-    src.add_argument(
-        "--on-the-fly",
-        action="store_true",
-        help="render training data from the synthetic world in memory (default)",
-    )
+    _add_data_arguments(p)
     p.add_argument(
         "--preset",
         default="quick",
@@ -90,7 +82,43 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         metavar="FIELD=VALUE",
         help="override a model config field, e.g. --set n_points=64 (repeatable)",
     )
+    p.add_argument(
+        "--refine-start",
+        metavar="init|perturbed[:DEG[:T]]",
+        help="where the refiner starts: the initializer's estimate (init, the paper) or the true "
+        "poses turned by |N(0, DEG)| degrees and moved by N(0, T) (default 15:0.05)",
+    )
     p.add_argument("--no-progress", action="store_true")
+
+
+def _add_data_arguments(p: argparse.ArgumentParser) -> None:
+    src = p.add_mutually_exclusive_group()
+    src.add_argument(
+        "--data", help="a CO3D-format root (this world's `generate` output or real CO3D)"
+    )
+    src.add_argument(
+        "--on-the-fly",
+        action="store_true",
+        help="render training data from the synthetic world in memory (default)",
+    )
+
+
+def _parse_refine_start(text: str) -> dict[str, Any]:
+    """``init``, ``perturbed``, ``perturbed:DEG`` or ``perturbed:DEG:T`` -> RunConfig fields.
+
+    >>> _parse_refine_start("perturbed:20:0.1")
+    {'refine_start': 'perturbed', 'start_rot_deg': 20.0, 'start_trans': 0.1}
+    """
+    kind, *nums = text.split(":")
+    if kind not in ("init", "perturbed") or len(nums) > 2 or (kind == "init" and nums):
+        raise ValueError(f"--refine-start {text!r}: expected init or perturbed[:DEG[:T]]")
+    out: dict[str, Any] = {"refine_start": kind}
+    try:
+        for key, v in zip(("start_rot_deg", "start_trans"), nums, strict=False):
+            out[key] = float(v)
+    except ValueError:
+        raise ValueError(f"--refine-start {text!r}: DEG and T must be numbers") from None
+    return out
 
 
 def _parse_value(text: str) -> Any:
@@ -136,6 +164,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         if not Path(args.init_from).is_file():
             raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
         over["init_from"] = str(args.init_from)
+    if getattr(args, "refine_start", None):
+        over.update(_parse_refine_start(args.refine_start))
     if getattr(args, "train_only", None):
         over["train_only"] = tuple(p.strip() for p in args.train_only.split(",") if p.strip())
     mo: dict[str, Any] = {}

@@ -46,6 +46,11 @@ class RunConfig:
     baselines of a model trained on short arcs); the optimizer starts fresh. Its model config
     must equal this run's but for the training fields
     (:data:`sparsepose_lite.model.config.TRAINING_FIELDS`: the loss, freezing).
+    ``refine_start``: where the refiner starts in training and in the held-out evaluation:
+    ``"init"`` (the initializer's estimate, the paper) or ``"perturbed"`` (the true poses
+    perturbed by ``start_rot_deg`` and ``start_trans``,
+    :func:`sparsepose_lite.model.start_poses.perturb_poses`; a departure, for a refiner that
+    takes its starts from another stage). ``init_`` metrics are then those of the start.
     ``train_only``: names of the model's parts to optimise (``"encoder"``, ``"initializer"``,
     ``"refiner"``); the others are frozen (the loss's own parameters always train). Empty:
     all of it.
@@ -78,8 +83,17 @@ class RunConfig:
     num_workers: int = 1
     init_from: str | None = None
     train_only: tuple[str, ...] = ()
+    refine_start: str = "init"
+    start_rot_deg: float = 15.0
+    start_trans: float = 0.05
 
     def __post_init__(self) -> None:
+        if self.refine_start not in ("init", "perturbed"):
+            raise ValueError(
+                f"refine_start must be 'init' or 'perturbed', got {self.refine_start!r}"
+            )
+        if self.start_rot_deg < 0 or self.start_trans < 0:
+            raise ValueError("start_rot_deg and start_trans must be >= 0")
         if "image_size" in self.model_overrides:
             raise ValueError(
                 f"model_overrides: image_size={self.model_overrides['image_size']!r}; the input "

@@ -111,7 +111,15 @@ def _train_step(run: Run, sample: dict[str, Any]):
 
     t0 = time.perf_counter()
     batch = to_model_batch(sample, run.device)
-    outp = run.net(batch["images"], batch["K"], batch["mask"], generator=run.point_gen)
+    start = None
+    if run.cfg.refine_start == "perturbed":
+        from ..model.start_poses import perturb_poses
+
+        start = perturb_poses(
+            batch["R"], batch["t"], batch["mask"], run.cfg.start_rot_deg, run.cfg.start_trans,
+            run.point_gen,
+        )  # fmt: skip
+    outp = run.net(batch["images"], batch["K"], batch["mask"], generator=run.point_gen, start=start)
     loss, logs = run.model.loss_fn(outp, batch)
     if not torch.isfinite(loss):
         names = ", ".join(

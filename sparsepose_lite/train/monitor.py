@@ -44,6 +44,7 @@ def evaluate_model(
         frame_window=frame_window,
         synchronise=synchronise,
         device=device,
+        start=(cfg.start_rot_deg, cfg.start_trans) if cfg.refine_start == "perturbed" else None,
     )
 
 
