@@ -403,8 +403,8 @@ def test_a_refiner_trained_from_perturbed_truth_is_scored_from_perturbed_truth(t
     at the true poses turned by |N(0, 15)| degrees, so the 'init' metrics are those starts:
     most pairs within 30 degrees (an untrained initializer on the whole orbit gets few), the
     same from one evaluation to the next (fixed seeds)."""
-    from sparsepose_lite.train import RunConfig, evaluate_model, train
     from sparsepose_lite.model import load_model
+    from sparsepose_lite.train import RunConfig, evaluate_model, train
 
     cfg = RunConfig(
         model_preset="quick", steps=2, batch_size=2, eval_every=2, eval_sequences=1,
