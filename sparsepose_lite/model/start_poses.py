@@ -10,7 +10,8 @@ centre), keeping camera 0 at the identity.
 >>> R = torch.eye(3).expand(1, 3, 3, 3)
 >>> t = torch.zeros(1, 3, 3)
 >>> mask = torch.ones(1, 3, dtype=torch.bool)
->>> Rp, tp = perturb_poses(R, t, mask, rot_deg=10.0, trans=0.0, generator=torch.Generator().manual_seed(0))
+>>> g = torch.Generator().manual_seed(0)
+>>> Rp, tp = perturb_poses(R, t, mask, rot_deg=10.0, trans=0.0, generator=g)
 >>> from sparsepose_lite.rotations import geodesic_angle
 >>> [round(math.degrees(float(a)), 1) for a in geodesic_angle(Rp[0], R[0])]  # camera 0 stays
 [0.0, 6.0, 1.8]
