@@ -43,7 +43,8 @@ def test_the_refiner_starts_from_given_poses():
     K = torch.tensor([[60.0, 0, 31.5], [0, 60.0, 31.5], [0, 0, 1]]).expand(B, C, 3, 3)
     images, mask = torch.rand(B, C, 3, 64, 64), torch.ones(B, C, dtype=torch.bool)
     R0 = torch.eye(3).expand(B, C, 3, 3).clone()
-    R0[0, 1] = torch.tensor([[math.cos(0.3), 0, -math.sin(0.3)], [0, 1, 0], [math.sin(0.3), 0, math.cos(0.3)]])
+    c, s = math.cos(0.3), math.sin(0.3)
+    R0[0, 1] = torch.tensor([[c, 0, -s], [0, 1, 0], [s, 0, c]])
     t0 = torch.zeros(B, C, 3)
     t0[0, 1, 0] = 0.5
     with torch.no_grad():
