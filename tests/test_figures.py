@@ -83,16 +83,63 @@ def test_make_figures_writes_pngs_pdfs_and_an_index(tmp_path):
     res = fg.make_figures(
         results, out, only=["rot_trans", "rot_trans_10_30", "ablations", "timing"], progress=False
     )
-    for name in ("rot_trans", "rot_trans_10_30", "ablations", "timing"):
+    for name in ("rot_trans", "rot_trans_10_30", "timing"):
         png, pdf = out / f"{name}.png", out / f"{name}.pdf"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 2000
         assert pdf.read_bytes()[:5] == b"%PDF-" and pdf.stat().st_size > 1000
     index = (out / "README.md").read_text()
-    for name in ("rot_trans", "rot_trans_10_30", "ablations", "timing"):
+    for name in ("rot_trans", "rot_trans_10_30", "timing"):
         assert f"**{name}**" in index and fg.CAPTIONS[name] in index
     assert "lstm_steps**" not in index  # not asked for, not claimed
-    assert "ablations (partial)" in res["skipped"]  # none found: said so
+    # no ablation run found: no empty panel, and the index says why
+    assert "ablations" not in res["written"] and not (out / "ablations.png").exists()
+    assert "**ablations**" not in index
+    assert "no ablation runs under" in res["skipped"]["ablations"]
+    assert f"- ablations: {res['skipped']['ablations']}" in index
     assert (out / "timing.md").read_text().strip() == res["timing"]
+
+
+def test_a_line_on_another_is_drawn_so_both_show(tmp_path):
+    """init equal to sparsepose at every C: drawn under it solid, sparsepose dashed over it
+    with hollow markers, and a note under the figure names the pair."""
+    ours = [r for r in ROWS if r["method"] == "sparsepose"]
+    init = [_row("init", r["views"], r["category"], r["rra@15"], 0.05) for r in ours]
+    rows = [r for r in ROWS if r["method"] != "sparsepose"] + init + ours  # evaluate's order
+    fig = fg.plot_accuracy_vs_views(rows, ("rra@15", "cc@0.2"))
+    for ax in fig.axes:
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        assert list(lines)[-2:] == ["init", "sparsepose"]  # sparsepose drawn last, on top
+        assert lines["init"].get_linestyle() == "-"
+        assert lines["sparsepose"].get_linestyle() == "--"  # gaps show init beneath
+        assert lines["sparsepose"].get_markerfacecolor() == "none"
+        assert lines["sparsepose"].get_markersize() > lines["init"].get_markersize()
+        assert lines["colmap"].get_linestyle() == "-"  # apart from every other line
+        assert list(lines["sparsepose"].get_ydata()) == list(lines["init"].get_ydata())
+    notes = " ".join(t.get_text() for t in fig.texts)
+    assert "sparsepose (dashed, hollow markers) lies on init" in notes and "4 of 4" in notes
+    plt.close(fig)
+    # apart: no note, every learned line solid
+    fig = fg.plot_accuracy_vs_views(ROWS, ("rra@15",))
+    assert not fig.texts and _lines(fig)["sparsepose"].get_linestyle() == "-"
+    assert _lines(fig)["sparsepose"].get_markerfacecolor() != "none"
+    plt.close(fig)
+
+
+def test_lstm_steps_legend_names_each_metric_and_floor_once():
+    recs = [
+        {"steps": k, "views": 3, "category": "a", **{m: v for m in METRICS}}
+        for k, v in ((0, 0.2), (2, 0.3))
+    ]
+    fig = fg.plot_lstm_steps(recs, ROWS, trained_steps=2, metrics=("rra@15", "t@0.2"))
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[:2] == ["RRA@15", "t@0.2"] and labels[-1] == "trained with T = 2"
+    assert sum("identity" in x for x in labels) == 1  # once, not once per metric
+    lines = _lines(fig)
+    assert lines["identity rra@15"].get_ydata()[0] == pytest.approx(37.5)  # its mean at C = 3
+    assert lines["identity rra@15"].get_linestyle() == "--"
+    assert ax.get_legend().get_texts()[0].get_fontsize() >= 8
+    plt.close(fig)
 
 
 def test_same_data_same_bytes(tmp_path):
@@ -343,7 +390,7 @@ def test_make_figures_reruns_then_reuses_its_caches(tiny, tmp_path):
         steps=(0, 1, 2),
         progress=False,
     )
-    assert set(res["written"]) == set(fg.FIGURES)
+    assert set(res["written"]) == set(fg.FIGURES) - {"ablations"}  # no ablation runs
     poses = [json.loads(x) for x in (out / "poses.jsonl").read_text().splitlines()]
     assert {p["method"] for p in poses} == {"identity", "sparsepose"}
     steps = list(csv.DictReader(open(out / "lstm_steps.csv")))
@@ -357,6 +404,8 @@ def test_make_figures_reruns_then_reuses_its_caches(tiny, tmp_path):
     res2 = fg.make_figures(results, out, only=["camera_centers", "lstm_steps"], progress=False)
     assert set(res2["written"]) == {"camera_centers", "lstm_steps"}
     assert (out / "poses.jsonl").read_bytes() == before
+    # the T the model was trained with came from the caches' settings, not the checkpoint
+    assert json.loads((out / fg.CACHE_KEYS).read_text())["lstm_steps.csv"]["trained_steps"] == 2
 
 
 def test_cli_figures(tmp_path, capsys):
@@ -518,3 +567,20 @@ def test_make_figures_angles_from_stored_poses(tiny, tmp_path):
     assert sum(int(r["pairs"]) for r in table) == 2 * (3 + 6)
     assert "random" in res["skipped"]["angles (partial)"]
     assert "**angles**" in (tmp_path / "figs" / "README.md").read_text()
+    # records without any ground truth (an older evaluate's): the table computed before is
+    # redrawn, and the index says so; without a table the figure is skipped
+    old = [{k: v for k, v in json.loads(x).items() if k != "R_gt"} for x in lines]
+    (ev / RECORDS).write_text("\n".join(json.dumps(r) for r in old) + "\n")
+    before = (tmp_path / "figs" / "angles.csv").read_bytes()
+    res = fg.make_figures(ev, tmp_path / "figs", only=["angles"], progress=False)
+    assert "angles" in res["written"] and "angles (from its table)" in res["skipped"]
+    assert (tmp_path / "figs" / "angles.csv").read_bytes() == before
+    back = fg.read_angles_csv(tmp_path / "figs" / "angles.csv")
+    assert [(r["method"], r["angle"], r["pairs"]) for r in back] == [
+        (r["method"], r["angle"], int(r["pairs"])) for r in table
+    ]
+    assert [r["accuracy"] for r in back] == pytest.approx(
+        [float(r["accuracy"]) for r in table], nan_ok=True
+    )
+    res = fg.make_figures(ev, tmp_path / "other", only=["angles"], progress=False)
+    assert res["written"] == {} and "ground truth" in res["skipped"]["angles"]

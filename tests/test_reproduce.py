@@ -8,6 +8,7 @@ import torch
 
 from sparsepose_lite import cli
 from sparsepose_lite import reproduce as rp
+from sparsepose_lite.figures import FIGURES
 
 matplotlib.use("Agg")
 
@@ -90,7 +91,8 @@ def test_report_has_the_tables_figures_machine_and_timing(run):
         assert cells == want
     # every figure linked exists, and the timing table names our method
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
-    assert len(links) == 7  # rot_trans, rot_trans_10_30, camera_centers, ablations, ..., angles
+    # every figure but the ablations (none were run): rot_trans, ..., angles
+    assert links == [f"figures/{n}.png" for n in FIGURES if n != "ablations"]
     for link in links:
         assert (out / link).is_file() and (out / link).stat().st_size > 2000
     assert "| sparsepose |" in report.split("## Timing", 1)[1]

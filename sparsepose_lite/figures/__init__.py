@@ -15,7 +15,7 @@ figure                      what it shows                                       
 ``rot_trans``               RRA@15, t@0.2, CC@0.2 against C (paper: rot-trans-plot)  metrics.csv
 ``rot_trans_10_30``         RRA@10, RRA@30, CC@0.1 against C                         metrics.csv
 ``camera_centers``          centres from above, GT black, prediction red             re-run (*)
-``ablations``               RRA@15 against C of each ablation run found              ablations/
+``ablations``               RRA@15 against C of each ablation run found (if any)     ablations/
 ``lstm_steps``              accuracy against the LSTM steps at inference, 0..50      re-run (*)
 ``timing``                  seconds per C-view sequence, ratio to ``sparsepose``     metrics.csv
 ``angles``                  RRA@15 of the pairs against their true angle             records (+)
@@ -28,12 +28,18 @@ stored; ``lstm_steps`` always re-runs the checkpoint, with other step counts); t
 read from ``RESULTS/evaluate.json``.
 (+) From the poses and their ground truth in ``records.jsonl`` (:mod:`~.angles`; no data root
 is read); methods whose records predate stored poses and ground truth are listed as missing.
+When no record holds them, an ``angles.csv`` that an earlier run wrote in ``--out`` is
+redrawn, and the index says so.
 What the re-runs (*) computed is cached in ``--out`` (``poses.jsonl``, ``lstm_steps.csv``),
 so a second run (or a reader of committed results) needs neither the data nor the checkpoint.
 Without a checkpoint and without a cache, the ``lstm_steps`` figure is skipped (the index says
 so) and ``camera_centers`` shows only the methods that need no checkpoint.
 
-The floors (``identity``, ``random``) are drawn as dashed lines in every accuracy figure.
+The floors (``identity``, ``random``) are drawn as dashed lines in every accuracy figure. A
+method's line that lies on an earlier one (the initial estimate ``init`` on ``sparsepose``,
+when the refiner moves little) is drawn dashed over it with hollow markers, so both show, and
+a note under the figure says so (:func:`line_styles`). Without any ablation run the
+``ablations`` figure is not drawn; the index says why.
 Accuracies are plotted in percent: the line data of a method at C is ``100 *`` the mean over
 categories of its ``metrics.csv`` rows (equal to ``summary.json``'s mean).
 
@@ -55,18 +61,23 @@ from .angles import (
     has_poses,
     pair_errors_by_angle,
     plot_accuracy_by_angle,
+    read_angles_csv,
 )
 from .cameras import aligned_centers, plot_camera_centers
 from .cli import configure_parser, main
 from .curves import (
     ABLATIONS,
+    COINCIDE_POINTS,
     FLOORS,
     METHOD_COLORS,
     METRICS_MAIN,
     METRICS_OTHER,
+    add_notes,
     find_ablations,
+    line_styles,
     lstm_steps_curve,
     method_curves,
+    metric_label,
     plot_ablations,
     plot_accuracy_vs_views,
     plot_lstm_steps,
@@ -87,7 +98,9 @@ __all__ = [
     "accuracy_by_angle",
     "pair_errors_by_angle",
     "plot_accuracy_by_angle",
+    "read_angles_csv",
     "ABLATIONS",
+    "COINCIDE_POINTS",
     "CACHE_KEYS",
     "CAPTIONS",
     "DPI",
@@ -97,18 +110,21 @@ __all__ = [
     "METHOD_COLORS",
     "METRICS_MAIN",
     "METRICS_OTHER",
+    "add_notes",
     "aligned_centers",
     "compute_pose_examples",
     "configure_parser",
     "evenly_spread",
     "find_ablations",
     "has_poses",
+    "line_styles",
     "lstm_steps_curve",
     "lstm_steps_poses",
     "lstm_steps_records",
     "main",
     "make_figures",
     "method_curves",
+    "metric_label",
     "plot_ablations",
     "plot_accuracy_vs_views",
     "plot_camera_centers",

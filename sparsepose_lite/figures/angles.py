@@ -15,7 +15,7 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from .curves import _style
+from .curves import add_notes, line_styles
 from .files import DPI
 
 #: Bin edges of the true pair angle, degrees (the last bin includes 180).
@@ -119,11 +119,21 @@ def accuracy_by_angle(
     return rows
 
 
+def read_angles_csv(path) -> list[dict[str, Any]]:
+    """The rows of an ``angles.csv`` (what :func:`accuracy_by_angle` returned, as
+    :func:`sparsepose_lite.files.write_csv` wrote it); numbers as int or float."""
+    from ..files import number, read_csv
+
+    return read_csv(path, {"method": str, "angle": str}, default=number)
+
+
 def plot_accuracy_by_angle(rows: Sequence[dict[str, Any]], threshold: float = 15.0):
     """Accuracy (%) against the pair angle bin, one line per method; the pair counts below.
 
     Returns:
-        the figure; each line's label is its method name.
+        the figure; each line's label is its method name. A line that lies on an earlier one
+        is drawn dashed over it, with hollow markers, and a note under the figure says so
+        (:func:`~.curves.line_styles`).
     """
     import matplotlib.pyplot as plt
 
@@ -133,9 +143,10 @@ def plot_accuracy_by_angle(rows: Sequence[dict[str, Any]], threshold: float = 15
     methods = list(dict.fromkeys(r["method"] for r in rows))
     labels = list(dict.fromkeys(r["angle"] for r in rows))
     x = list(range(len(labels)))
-    for i, m in enumerate(methods):
-        ys = [100 * r["accuracy"] for r in rows if r["method"] == m]
-        ax.plot(x, ys, label=m, **_style(m, i))
+    curves = {m: (x, [100 * r["accuracy"] for r in rows if r["method"] == m]) for m in methods}
+    styles, notes = line_styles([curves])
+    for m, (xs, ys) in curves.items():
+        ax.plot(xs, ys, label=m, **styles[m])
     counts = [r["pairs"] for r in rows if r["method"] == methods[0]] if methods else []
     axn.bar(x[: len(counts)], counts, color="0.6")
     ax.set_ylabel(f"RRA@{threshold:g} of the pairs (%)")
@@ -146,7 +157,7 @@ def plot_accuracy_by_angle(rows: Sequence[dict[str, Any]], threshold: float = 15
     axn.set_ylabel("pairs", fontsize=8)
     axn.set_xticks(x, labels, fontsize=8)
     axn.set_xlabel("true angle between the two cameras (degrees)")
-    fig.tight_layout()
+    add_notes(fig, notes)
     return fig
 
 
@@ -157,4 +168,5 @@ __all__ = [
     "has_poses",
     "pair_errors_by_angle",
     "plot_accuracy_by_angle",
+    "read_angles_csv",
 ]

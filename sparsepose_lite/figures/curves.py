@@ -55,6 +55,94 @@ def _style(method: str, index: int) -> dict[str, Any]:
     return {"linestyle": "-", "color": color, "marker": "o", "markersize": 4, "linewidth": 1.6}
 
 
+#: Two lines closer than this (percentage points) at a point would hide one another there.
+COINCIDE_POINTS = 0.5
+
+#: How a line that lies on an earlier one is drawn over it: dashed, so that the line beneath
+#: shows through the gaps, with larger hollow markers around the filled ones beneath.
+ON_TOP = {"linestyle": (0, (4, 2)), "markersize": 7, "markerfacecolor": "none", "linewidth": 1.3}
+
+
+def line_styles(
+    panels: Sequence[dict[str, tuple[list, list]]], tol: float = COINCIDE_POINTS
+) -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """A style per method, so that every line shows even where two coincide, and the notes
+    that say which lines lie on which.
+
+    Methods are drawn in order of first appearance, each over the ones before. A method (not
+    a floor) that comes within ``tol`` points of an earlier method's line at any shared x, in
+    any panel, is drawn :data:`ON_TOP` in every panel (one style per method keeps the legend
+    true).
+
+    Args:
+        panels: one ``{method: (xs, ys)}`` per panel (:func:`method_curves`).
+        tol: the distance, in the plotted units, below which two points coincide.
+
+    Returns:
+        ``({method: matplotlib line keywords}, [one note per method drawn on top]``.
+
+    >>> a, b, c = ([3, 5, 9], [10.0, 20.0, 30.0]), ([3, 5, 9], [10.2, 20.4, 45.0]), ([3], [10.0])
+    >>> styles, notes = line_styles([{"a": a, "b": b}, {"a": a, "c": c}])
+    >>> styles["a"]["linestyle"], styles["b"]["linestyle"], styles["c"]["linestyle"]
+    ('-', (0, (4, 2)), (0, (4, 2)))
+    >>> notes[0]
+    'b (dashed, hollow markers) lies on a (within 0.5 points) at 2 of 3 points'
+    >>> line_styles([{"a": a, "d": ([3, 5, 9], [10.0, 25.0, 35.0])}])[1]  # once in three: apart
+    []
+    """
+    order = list(dict.fromkeys(m for curves in panels for m in curves))
+    styles, notes, learned = {}, [], 0
+    for i, m in enumerate(order):
+        styles[m] = _style(m, learned)
+        learned += m not in FLOORS
+        if m in FLOORS:
+            continue
+        hits: dict[str, list[int]] = {}  # earlier method: [coinciding points, shared points]
+        for curves in panels:
+            if m not in curves:
+                continue
+            mine = dict(zip(*curves[m], strict=True))
+            for other in order[:i]:
+                if other in FLOORS or other not in curves:
+                    continue
+                theirs = dict(zip(*curves[other], strict=True))
+                shared = [x for x in mine if x in theirs]
+                count = hits.setdefault(other, [0, 0])
+                count[0] += sum(abs(mine[x] - theirs[x]) <= tol for x in shared)
+                count[1] += len(shared)
+        best = max(hits, key=lambda o: hits[o][0], default=None)
+        if best is not None and hits[best][0] and 2 * hits[best][0] >= hits[best][1]:
+            styles[m].update(ON_TOP)
+            k, n = hits[best]
+            notes.append(
+                f"{m} (dashed, hollow markers) lies on {best} (within {tol:g} points) "
+                f"at {k} of {n} points"
+            )
+    return styles, notes
+
+
+def add_notes(fig, notes: Sequence[str], fontsize: float = 7.5) -> None:
+    """Lay ``fig`` out with ``notes`` written under it, one per line: the figure grows by
+    their height, so the panels keep theirs (nothing is added when there are none)."""
+    if not notes:
+        fig.tight_layout()
+        return
+    extra = 0.16 * len(notes) + 0.1  # inches
+    height = fig.get_figheight()
+    fig.set_figheight(height + extra)
+    fig.tight_layout(rect=(0, extra / (height + extra), 1, 1))
+    fig.text(0.01, 0.01, "\n".join(notes), fontsize=fontsize, va="bottom", color="0.25")
+
+
+def metric_label(metric: str) -> str:
+    """The name of a metric on an axis: ``"rra@15"`` -> ``"RRA@15"``, ``"t@0.2"`` as it is.
+
+    >>> metric_label("cc@0.2"), metric_label("t@0.2")
+    ('CC@0.2', 't@0.2')
+    """
+    return metric.upper() if metric.startswith(("rra", "cc")) else metric
+
+
 # ----------------------------------------------------------------------------- (a), (b), (d)
 
 
@@ -71,21 +159,22 @@ def plot_accuracy_vs_views(
         title: figure title.
 
     Returns:
-        the figure; each line's label is its method name.
+        the figure; each line's label is its method name. A line that lies on an earlier one
+        is drawn dashed over it, with hollow markers, and a note under the figure says so
+        (:func:`line_styles`).
     """
     import matplotlib.pyplot as plt
 
+    panels = [method_curves(rows, metric) for metric in metrics]
+    styles, notes = line_styles(panels)
     fig, axes = plt.subplots(
         1, len(metrics), figsize=(3.3 * len(metrics), 3.0), dpi=DPI, squeeze=False
     )
-    for ax, metric in zip(axes[0], metrics, strict=True):
-        curves = method_curves(rows, metric)
-        learned = 0
+    for ax, metric, curves in zip(axes[0], metrics, panels, strict=True):
         for m, (views, vals) in curves.items():
-            ax.plot(views, vals, label=m, **_style(m, learned))
-            learned += m not in FLOORS
+            ax.plot(views, vals, label=m, **styles[m])
         ax.set_xlabel("number of views C")
-        ax.set_ylabel(f"{metric.upper() if metric.startswith(('rra', 'cc')) else metric} (%)")
+        ax.set_ylabel(f"{metric_label(metric)} (%)")
         ax.set_ylim(-2, 102)
         all_views = sorted({c for v, _ in curves.values() for c in v})
         ax.set_xticks(all_views)
@@ -93,7 +182,7 @@ def plot_accuracy_vs_views(
     axes[0][0].legend(fontsize=7, loc="best")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    add_notes(fig, notes)
     return fig
 
 
@@ -126,14 +215,18 @@ def plot_ablations(
     missing: Sequence[str],
     floor_rows: Sequence[dict] = (),
     metric: str = "rra@15",
+    title: str = "ablations",
 ):
     """RRA@15 (%) against C, one line per ablation found; missing ones listed in the figure.
 
     Args:
         found: ``{ablation name: metrics.csv rows of its learned method}``.
         missing: ablation names with no evaluation (written into the figure, never faked).
-        floor_rows: ``metrics.csv`` rows of the floors (drawn dashed).
+        floor_rows: ``metrics.csv`` rows of the floors (drawn dashed), measured on the same
+            views as the ablations.
         metric: the metric plotted.
+        title: the figure's title: say where the ablations were measured when it is not the
+            evaluation's own protocol.
 
     Returns:
         the figure; each line's label is the ablation name (or the floor's method name).
@@ -152,7 +245,7 @@ def plot_ablations(
             style.update(color="k", linewidth=2.2)
         ax.plot(views, vals, label=name, **style)
     ax.set_xlabel("number of views C")
-    ax.set_ylabel(f"{metric.upper()} (%)")
+    ax.set_ylabel(f"{metric_label(metric)} (%)")
     ax.set_ylim(-2, 102)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -161,7 +254,7 @@ def plot_ablations(
             ABLATIONS[m][0] if m in ABLATIONS else m for m in missing
         )
         ax.text(1.03, 0.0, text, transform=ax.transAxes, fontsize=7, va="bottom", color="0.3")
-    ax.set_title("ablations", fontsize=10)
+    ax.set_title(title, fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -192,44 +285,55 @@ def plot_lstm_steps(
     trained_steps: int | None = None,
     metrics: Sequence[str] = METRICS_MAIN,
 ):
-    """Accuracy (%) against refinement steps at inference (symlog x), floors dashed.
+    """Accuracy (%) against refinement steps at inference (symlog x), with the floors.
 
     Args:
         records: :func:`lstm_steps_records` output.
-        floor_rows: ``metrics.csv`` rows; the floors are drawn at their mean over the same Cs.
-        trained_steps: T the model was trained with (a dotted vertical line).
+        floor_rows: ``metrics.csv`` rows; the floors are drawn at their mean over the same Cs,
+            in the colour of their metric (identity dashed, random dotted).
+        trained_steps: T the model was trained with (a vertical dash-dotted line).
         metrics: one line each.
 
     Returns:
         the figure; the method lines are labelled by metric, the floors ``"<floor> <metric>"``.
+        The legend names each metric once and each floor's line style once.
     """
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     fig, ax = plt.subplots(figsize=(5.2, 3.4), dpi=DPI)
     colors = ["tab:red", "tab:blue", "tab:orange"]
+    floor_dashes = {"identity": "--", "random": ":"}
     cs = sorted({int(r["views"]) for r in records})
+    handles = []
     for i, metric in enumerate(metrics):
         xs, ys = lstm_steps_curve(records, metric)
-        ax.plot(xs, ys, marker="o", markersize=4, color=colors[i % 3], label=metric)
+        (line,) = ax.plot(xs, ys, marker="o", markersize=4, color=colors[i % 3], label=metric)
+        handles.append((line, metric_label(metric)))
         for f, (_v, vals) in method_curves(
             [r for r in floor_rows if r["method"] in FLOORS and int(r["views"]) in cs], metric
         ).items():
             ax.axhline(
                 sum(vals) / len(vals),
-                linestyle="--",
+                linestyle=floor_dashes[f],
                 color=colors[i % 3],
-                alpha=0.5 if f == "identity" else 0.3,
+                alpha=0.6,
                 linewidth=1.0,
                 label=f"{f} {metric}",
             )
+    floors = sorted({r["method"] for r in floor_rows if r["method"] in FLOORS})
+    for f in floors:
+        proxy = Line2D([], [], color="0.3", linestyle=floor_dashes[f], linewidth=1.0)
+        handles.append((proxy, f"{f} floor (its metric's colour)"))
     if trained_steps:
-        ax.axvline(
+        line = ax.axvline(
             trained_steps,
-            color="0.5",
-            linestyle=":",
+            color="0.4",
+            linestyle="-.",
             linewidth=1.0,
             label=f"trained T={trained_steps}",
         )
+        handles.append((line, f"trained with T = {trained_steps}"))
     ax.set_xscale("symlog", linthresh=1)
     xs = sorted({int(r["steps"]) for r in records})
     ax.set_xticks(xs)
@@ -239,7 +343,7 @@ def plot_lstm_steps(
     ax.set_ylabel("accuracy (%)")
     ax.set_ylim(-2, 102)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.legend(*zip(*handles, strict=True), fontsize=8, loc="upper left", ncol=2)
     ax.set_title(f"accuracy vs LSTM steps (mean over C = {', '.join(map(str, cs))})", fontsize=9)
     fig.tight_layout()
     return fig

@@ -17,7 +17,7 @@ from ..files import (
     write_json,
     write_jsonl,
 )
-from .angles import accuracy_by_angle, has_poses, plot_accuracy_by_angle
+from .angles import accuracy_by_angle, has_poses, plot_accuracy_by_angle, read_angles_csv
 from .cameras import plot_camera_centers
 from .curves import (
     FLOORS,
@@ -44,27 +44,35 @@ FIGURES = (
 )
 
 
+#: One line per figure for the index: what it shows, and which claim of the paper it tests
+#: (the figure says whether the evaluation bears the claim out; a caption never does).
 CAPTIONS = {
-    "rot_trans": "RRA@15, t@0.2 and CC@0.2 against the number of views C for every method "
-    "(the paper's rot-trans figure). Claim: learned poses beat COLMAP/OpenCV with few views, "
-    "and accuracy grows with C.",
-    "rot_trans_10_30": "The same at stricter and looser thresholds (RRA@10, RRA@30, CC@0.1). "
-    "Claim: the ranking of methods does not hinge on one threshold.",
-    "camera_centers": "Camera centres seen from above (x-y plane of the world), ground truth "
-    "black, prediction red (similarity-aligned to the ground truth as CC does), first camera "
-    "green; gray box: the method registered fewer than 3 cameras. Claim: the learned method "
-    "places cameras where COLMAP fails with sparse views.",
-    "ablations": "RRA@15 against C for each ablation run found (same training budget). Claim: "
-    "each component (refinement, resampling, LSTM, positional encoding, features, robust "
-    "kernel) helps.",
+    "rot_trans": "RRA@15, t@0.2 and CC@0.2 (%) against the number of views C, one line per "
+    "method, floors dashed (the paper's rot-trans figure). It tests the paper's claim that "
+    "SparsePose beats the correspondence-based baselines (here COLMAP and OpenCV) at every C "
+    "and improves with C.",
+    "rot_trans_10_30": "The same at stricter and looser thresholds: RRA@10, RRA@30, CC@0.1 "
+    "(the paper's supplementary threshold figure). It tests whether the ranking of the methods "
+    "depends on the threshold.",
+    "camera_centers": "Camera centres seen from above (x-y plane of the world) for a few "
+    "sequences: ground truth black, prediction red (similarity-aligned to the ground truth as "
+    "CC does), first camera green; gray box: the method registered fewer than 3 cameras (the "
+    "paper's camera-visualisation figure). The paper shows SparsePose placing cameras where "
+    "COLMAP registers none.",
+    "ablations": "RRA@15 against C for each ablation run found, all trained with one budget "
+    "(the paper's ablation figure). It tests the paper's claim that each component "
+    "(refinement, resampling, LSTM, positional encoding, features, robust kernel) helps.",
     "lstm_steps": "Accuracy against the number of refinement (LSTM) steps at inference, 0 to "
-    "50 (0 = the initial estimate), averaged over C. Claim: refinement improves on the "
-    "initial estimate, and 10 steps are about as good as 50.",
-    "timing": "Seconds per sequence for each method in the same run on the same machine, and "
-    "the ratio to sparsepose. Claim: the learned method is much faster than COLMAP.",
+    "50 (0 = the initial estimate), averaged over C, with the floors (the paper's "
+    "supplementary LSTM-steps figure). It tests the paper's finding that refinement improves "
+    "on the initial estimate and that 10 steps do about as well as 50.",
+    "timing": "Seconds per sequence of each method, measured in the same run on the same "
+    "machine, and the ratio to sparsepose (the paper's timing table, measured on a GPU). It "
+    "tests the paper's claim that the learned method is much faster than COLMAP.",
     "angles": "RRA@15 of the camera pairs against the true angle between the two cameras "
-    "(all C pooled; an unregistered camera makes its pairs wrong), pair counts below. Claim: "
-    "learned poses hold at the wide baselines where feature matching fails.",
+    "(all C pooled; an unregistered camera makes its pairs wrong), pair counts below; not a "
+    "figure of the paper. It tests the paper's argument that learned poses hold at the wide "
+    "baselines where feature matching fails.",
 }
 
 
@@ -219,7 +227,15 @@ def make_figures(
 
 
 def _ablations_figure(run: _Run, folder: Path) -> None:
+    """``ablations``, when ``folder`` holds at least one evaluated ablation run."""
     found, missing = find_ablations(folder)
+    if not found:
+        run.skipped["ablations"] = (
+            f"no ablation runs under {folder} (`reproduce --full` trains and evaluates them; "
+            "the paper's ablations measured as refiner fine-tunes on 15-frame windows are in "
+            "docs/ablations_w15/)"
+        )
+        return
     run.save("ablations", plot_ablations(found, missing, run.floor_rows))
     if missing:
         run.skipped["ablations (partial)"] = f"not found under {folder}: {', '.join(missing)}"
@@ -265,7 +281,8 @@ def _camera_centers_figure(
 def _lstm_steps_figure(
     run: _Run, views: Sequence[int] | None, sequences: int, steps: Sequence[int]
 ) -> None:
-    """``lstm_steps``, from the cache ``lstm_steps.csv`` or re-run with the checkpoint."""
+    """``lstm_steps``, from the cache ``lstm_steps.csv`` or re-run with the checkpoint; the
+    T the model was trained with is kept with the cache's settings, for a reader without it."""
     trained = None
     if run.checkpoint is not None:
         from ..model.inference import load_model
@@ -278,10 +295,12 @@ def _lstm_steps_figure(
         "steps": sorted(steps),
         "seed": run.eval_seed(),
         "checkpoint": run.checkpoint_sha,
+        "trained_steps": trained,
     }
     records = None
     if run.cached("lstm_steps.csv", key):
         records = read_lstm_steps_csv(run.out / "lstm_steps.csv")
+        trained = trained or run.cache_keys.get("lstm_steps.csv", {}).get("trained_steps")
     elif run.checkpoint is None:
         run.skipped["lstm_steps"] = "needs --checkpoint (or a cached lstm_steps.csv)"
     else:
@@ -310,10 +329,19 @@ def _angles_figure(run: _Run) -> None:
     posed = [m for m in run.evaluated if any(r["method"] == m and has_poses(r) for r in records)]
     unposed = [m for m in run.evaluated if m not in posed]
     if not posed:
-        run.skipped["angles"] = (
-            "no evaluate records with poses and their ground truth in the results folder "
-            "(records from before evaluate stored the ground truth: evaluate into a new --out)"
-        )
+        if (run.out / "angles.csv").is_file():  # a table an earlier run computed: redraw it
+            table = read_angles_csv(run.out / "angles.csv")
+            run.save("angles", plot_accuracy_by_angle(table), run.out / "angles.csv")
+            run.skipped["angles (from its table)"] = (
+                "the records hold no ground truth (they predate evaluate storing it): redrawn "
+                f"from the angles.csv an earlier run computed in {run.out}"
+            )
+        else:
+            run.skipped["angles"] = (
+                "no evaluate records with poses and their ground truth in the results folder "
+                "(records from before evaluate stored the ground truth: evaluate into a new "
+                "--out)"
+            )
         return
     table = accuracy_by_angle(records)
     write_csv(run.out / "angles.csv", table)
