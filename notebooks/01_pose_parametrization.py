@@ -57,6 +57,7 @@ from sparsepose_lite.cameras import (
     pytorch3d_from_opencv,
     relative_pose,
 )
+from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.metrics import (
     camera_center_errors,
     camera_metrics,
@@ -79,6 +80,7 @@ from sparsepose_lite.rotations import (
 torch.set_num_threads(2)
 torch.set_default_dtype(torch.float64)  # exact arithmetic makes the checks below tight
 plt.rcParams["figure.dpi"] = 80
+plt.rcParams.update({"axes.labelsize": 9, "xtick.labelsize": 8, "ytick.labelsize": 8})
 gen = torch.Generator().manual_seed(0)
 
 # %% [markdown]
@@ -161,10 +163,11 @@ for k, name in ((0, "$r_{11}$"), (1, "$r_{21}$"), (3, "$r_{12}$"), (4, "$r_{22}$
 axs[0].set_title("continuous q: period 720°", fontsize=10)
 axs[1].set_title("w ≥ 0: unique, jumps at 180°", fontsize=10)
 axs[2].set_title("6D (two columns of R): continuous", fontsize=10)
+axs[0].set_ylabel("component value")
 for ax in axs:
     ax.set_xlabel("rotation angle about z (deg)")
     ax.set_xticks([0, 180, 360, 540, 720])
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(fontsize=8, loc="lower left")
 fig.tight_layout()
 plt.show()
 
@@ -343,7 +346,9 @@ def cube_points(half=0.5, per_edge=12):
 R_w, t_w = orbit_cameras(5)
 centers = camera_centers(R_w, t_w)
 cube = cube_points()
-assert torch.allclose(centers.norm(dim=-1), torch.full((5,), 3.0))
+# the rows of R are the camera's axes in world coordinates: row 2, the viewing direction,
+# points from each camera centre to the cube's centre (the origin)
+assert torch.allclose(R_w[:, 2], -centers / centers.norm(dim=-1, keepdim=True), atol=1e-12)
 # every camera sees the object's centre straight ahead: camera coordinates (0, 0, distance)
 x_cam = (R_w @ torch.zeros(3)) + t_w
 assert torch.allclose(x_cam[:, :2], torch.zeros(5, 2), atol=1e-12) and (x_cam[:, 2] > 0).all()
@@ -354,11 +359,13 @@ assert torch.allclose(x_cam[:, :2], torch.zeros(5, 2), atol=1e-12) and (x_cam[:,
 # respect to camera i maps camera-i coordinates to camera-j coordinates:
 # `R_ij = R_j R_i^T`, `t_ij = t_j - R_ij t_i`.
 #
-# SparsePose (and this package) therefore states every pose set in one **canonical frame**:
-# the world is moved so that camera 0 is at the identity (`R_0 = I`, `t_0 = 0`) and scaled
-# so that camera 0 is at distance 1 from the point where all principal (optical) axes come
-# closest together, their least-squares intersection. One function does this:
-# `canonicalize`.
+# SparsePose therefore states every pose set in a **canonical frame**: the paper moves the
+# world so that camera 0 is at the identity (`R_0 = I`, `t_0 = 0`), and the model predicts
+# the other cameras relative to it. That leaves the scale free, and the paper does not say how
+# it fixes it. This package adds a rule of its own (`docs/conventions.md`, "Canonical
+# frame"): the world is also scaled so that camera 0 is at distance 1 from the point where
+# all principal (optical) axes come closest together, their least-squares intersection. One
+# function does both: `canonicalize`.
 
 # %%
 R_01, t_01 = relative_pose(R_w[0], t_w[0], R_w[1], t_w[1])
@@ -398,7 +405,7 @@ assert torch.allclose(R_01c, R_01, atol=1e-12) and torch.allclose(t_01c, s * t_0
 # is turned to put -y on top; `viz.view_camera_frame` does that without mirroring.)
 
 # %%
-fig, (ax_w, ax_c) = viz.subplots_3d(2, size=3.6)
+fig, (ax_w, ax_c) = viz.subplots_3d(2, size=4.2)
 colors = plt.cm.viridis(torch.linspace(0, 0.9, 5).numpy())
 viz.plot_points(ax_w, cube, color="0.4")
 viz.plot_frustums(ax_w, R_w, t_w, scale=0.6, color=colors, annotate=True)
@@ -413,7 +420,8 @@ ax_c.set_title("canonical frame (camera 0 = identity)", fontsize=10)
 viz.view_camera_frame(ax_c)  # camera 0's image-up (-y) on top
 for ax in (ax_w, ax_c):
     ax.set_xlabel("x"), ax.set_ylabel("y"), ax.set_zlabel("z")
-    ax.tick_params(labelsize=6)
+    ax.tick_params(labelsize=7)
+    ax.locator_params(nbins=4)
 fig.tight_layout()
 plt.show()
 
@@ -485,15 +493,17 @@ panels = [
     ("PyTorch3D: X left, Y up, Z fwd", c_p3d, axes_p3d, "XYZ"),
     ("OpenGL: x right, y up, z back", c_gl, axes_gl, "xyz"),
 ]
-fig, axs = viz.subplots_3d(3, size=3.4)
+fig, axs = viz.subplots_3d(3, size=3.8)
 for ax, (title, c, ax_dirs, names) in zip(axs, panels, strict=True):
     viz.plot_points(ax, cube, color="0.4")
     viz.plot_frustums(ax, R3, t3, K3, (H, W), scale=0.8, color="0.6")
     viz.plot_camera_axes(ax, c, ax_dirs, length=0.9, labels=names)
     viz.set_axes_equal(ax, torch.cat([torch.as_tensor(c), cube]), margin=0.25)
     ax.view_init(elev=35, azim=-30)
-    ax.set_title(title, fontsize=9)
-    ax.tick_params(labelsize=5)
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("x (world)"), ax.set_ylabel("y (world)"), ax.set_zlabel("z", labelpad=-2)
+    ax.tick_params(labelsize=7)
+    ax.locator_params(nbins=4)
 fig.tight_layout()
 plt.show()
 
@@ -627,15 +637,16 @@ assert (abs_err > 5).all()
 # * Rotation distance is the geodesic angle of `R1 R2^T`; compute it with `atan2`, not `acos`
 #   of the trace, which in float32 reads every angle under ~0.02° as 0.
 # * Poses are OpenCV world-to-camera. Only relative poses are observable; SparsePose's targets
-#   live in the canonical frame (camera 0 = identity, principal-ray intersection at distance 1),
-#   which no similarity of the world changes.
+#   live in the canonical frame: camera 0 = identity (the paper's rule) and the principal-ray
+#   intersection at distance 1 (this package's rule for the scale, which the paper leaves
+#   open). No similarity of the world changes it.
 # * PyTorch3D flips x and y and uses row vectors; OpenGL stores camera-to-world with y and z
 #   flipped. The conversions in `sparsepose_lite.cameras` are exact inverses and agree on pixels.
 # * RRA, CC and t compare only relative quantities, so they are invariant to the world frame.
 #
 # ## Exercises
 #
-# Each exercise has a check cell: fill in the function (replace `None`), rerun the check.
+# Each exercise has a check cell: fill in the function (replace `None`), rerun the cell.
 #
 # **1.** Write `angle_from_quaternions(q1, q2)`: the geodesic angle (radians) between the
 # rotations of two batches of unit quaternions `(N, 4)`, without building matrices. Mind the
@@ -643,6 +654,7 @@ assert (abs_err > 5).all()
 
 # %%
 angle_from_quaternions = None  # your function here
+angle_from_quaternions = reference_solution("01", "angle_from_quaternions", angle_from_quaternions)
 
 
 def check_exercise_1(fn):
@@ -670,6 +682,7 @@ else:
 
 # %%
 opencv_pose_from_nerf = None  # your function here
+opencv_pose_from_nerf = reference_solution("01", "opencv_pose_from_nerf", opencv_pose_from_nerf)
 
 
 def check_exercise_2(fn):
@@ -694,6 +707,7 @@ else:
 
 # %%
 my_canonicalize = None  # your function here
+my_canonicalize = reference_solution("01", "my_canonicalize", my_canonicalize)
 
 
 def check_exercise_3(fn):

@@ -56,6 +56,7 @@ from sparsepose_lite.cameras import (
 from sparsepose_lite.data.co3d import load_category, load_depth, load_image, load_mask
 from sparsepose_lite.data.dataset import CO3DDataset
 from sparsepose_lite.data.generate import generate, sequence_seed
+from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.world import (
     BACKGROUNDS,
     CATEGORIES,
@@ -70,6 +71,16 @@ from sparsepose_lite.world.textures import TEST_PHOTOS, TRAIN_PHOTOS, layer_name
 
 torch.set_num_threads(2)
 plt.rcParams["figure.dpi"] = 80
+
+
+def room_for_titles(fig, per_row=0.22, fontsize=8):
+    """Give each row of an image grid room for its titles, so they clear the row above."""
+    rows = len({round(ax.get_position().y0, 3) for ax in fig.axes})
+    fig.set_size_inches(fig.get_figwidth(), fig.get_figheight() + per_row * rows)
+    for ax in fig.axes:
+        ax.title.set_fontsize(fontsize)
+    fig.tight_layout(pad=0.3, h_pad=0.6)
+
 
 # %% [markdown]
 # ## 1. Categories and their split
@@ -87,9 +98,13 @@ plt.rcParams["figure.dpi"] = 80
 # %%
 print(f"{len(TRAIN_CATEGORIES)} train categories:", ", ".join(TRAIN_CATEGORIES))
 print(f"{len(TEST_CATEGORIES)} test categories: ", ", ".join(TEST_CATEGORIES))
-assert len(TRAIN_CATEGORIES) == 16 and len(TEST_CATEGORIES) == 8
 assert not set(TRAIN_CATEGORIES) & set(TEST_CATEGORIES)
 assert set(CATEGORIES) == set(TRAIN_CATEGORIES) | set(TEST_CATEGORIES)
+# every object of a category belongs to its category's side of the split (and so wears
+# that side's textures, section 2), whatever the seed
+for c in CATEGORIES:
+    want = "test" if c in TEST_CATEGORIES else "train"
+    assert {sample_scene(c, seed).split for seed in (0, 1)} == {want}, c
 
 # the same (category, seed) is the same object; another seed, another instance
 s0, s0_again, s1 = sample_scene("chair", 0), sample_scene("chair", 0), sample_scene("chair", 1)
@@ -114,8 +129,9 @@ gallery = [
     render(sample_scene(c, 0, background="plain"), K_one[None], R_one, t_one, S)["rgb"][0]
     for c in CATEGORIES
 ]
-titles = [f"{c}" + (" (test)" if c in TEST_CATEGORIES else "") for c in CATEGORIES]
-fig, _ = viz.image_grid(torch.stack(gallery), ncols=8, titles=titles, size=1.1)
+titles = [f"{c}" + ("\n(held out)" if c in TEST_CATEGORIES else "") for c in CATEGORIES]
+fig, _ = viz.image_grid(torch.stack(gallery), ncols=8, titles=titles, size=1.25)
+room_for_titles(fig, per_row=0.3)
 plt.show()
 
 # %% [markdown]
@@ -138,10 +154,10 @@ print(
     {split: tuple(v.shape) for split, v in layers.items()}, "(layers, 3, 32, 32); finest level 512"
 )
 for split in ("train", "test"):
-    fig, _ = viz.image_grid(
-        layers[split], ncols=13, titles=[n[:9] for n in layer_names(split)], size=0.75
-    )
-    fig.suptitle(f"{split} textures", fontsize=9, x=0.01, ha="left")
+    fig, _ = viz.image_grid(layers[split], ncols=9, titles=layer_names(split), size=1.0)
+    fig.suptitle(f"{split} textures", fontsize=10)
+    room_for_titles(fig, fontsize=7)
+    fig.tight_layout(pad=0.3, h_pad=0.6, rect=(0, 0, 1, 0.93))
     plt.show()
 
 # %% [markdown]
@@ -355,8 +371,9 @@ rows = {
 }
 grid = torch.cat([rows[bg]["rgb"] for bg in BACKGROUNDS])
 fig, _ = viz.image_grid(
-    grid, ncols=3, titles=[f"{bg}, frame {f}" for bg in BACKGROUNDS for f in frames], size=1.3
+    grid, ncols=3, titles=[f"{bg}, frame {f}" for bg in BACKGROUNDS for f in frames], size=1.5
 )
+room_for_titles(fig)
 plt.show()
 
 for bg, out in rows.items():
@@ -424,7 +441,10 @@ print(
     "viewpoint:",
     {k: (np.round(v, 4).tolist() if k != "intrinsics_format" else v) for k, v in vp.items()},
 )
-assert vp["intrinsics_format"] == "ndc_isotropic" and len(annotations) == 20
+# NDC, isotropic: the principal point of a centred camera is NDC 0, and the focal length is
+# in units of half the shorter image side (checked against the pixel focal below)
+assert vp["intrinsics_format"] == "ndc_isotropic"
+assert np.allclose(vp["principal_point"], 0.0, atol=1e-6)
 
 # %% [markdown]
 # Read it back with the loader and compare with the world's exact ground truth: the cameras
@@ -436,7 +456,7 @@ sequences = load_category(root, "robot")
 print([f"{s.sequence_name}: {len(s)} frames" for s in sequences])
 s_idx = sequences[0]
 truth = make_sequence("robot", sequence_seed(0, "robot", 0), n_frames=10, image_size=S)
-assert s_idx.sequence_name == "robot_s0_0000"
+assert math.isclose(vp["focal_length"][0] * S / 2, float(truth.orbit.K[0, 0, 0]), rel_tol=1e-5)
 assert torch.allclose(torch.as_tensor(s_idx.R), truth.orbit.R.double(), atol=1e-5)
 assert torch.allclose(torch.as_tensor(s_idx.t), truth.orbit.t.double(), atol=1e-5)
 assert torch.allclose(torch.as_tensor(s_idx.K), truth.orbit.K.double(), atol=1e-3)
@@ -471,8 +491,9 @@ R_c, t_c = canonicalize(sample["R"].double(), sample["t"].double())
 assert torch.allclose(sample["R_canonical"].double(), R_c, atol=1e-5)
 assert torch.allclose(sample["t_canonical"].double(), t_c, atol=1e-5)
 fig, _ = viz.image_grid(
-    sample["images"], titles=[f"frame {i}" for i in sample["frame_indices"].tolist()], size=1.2
+    sample["images"], titles=[f"frame {i}" for i in sample["frame_indices"].tolist()], size=1.3
 )
+room_for_titles(fig)
 plt.show()
 tmp.cleanup()
 
@@ -492,7 +513,7 @@ tmp.cleanup()
 #
 # ## Exercises
 #
-# Each exercise has a check cell: fill in (replace `None`), rerun the check.
+# Each exercise has a check cell: fill in (replace `None`), rerun the cell.
 #
 # **1.** Using only `K`, `R`, `t` and the depth map of `views` (section 3), compute the world
 # point seen at pixel `(u, v) = (40, 30)` of view 1, as `my_world_point` (a `(3,)` tensor).
@@ -500,6 +521,7 @@ tmp.cleanup()
 
 # %%
 my_world_point = None  # your answer here
+my_world_point = reference_solution("02", "my_world_point", my_world_point, views=views)
 
 
 def check_exercise_1(p):
@@ -527,6 +549,7 @@ else:
 
 # %%
 arc_of = None  # your function here
+arc_of = reference_solution("02", "arc_of", arc_of)
 
 
 def check_exercise_2(fn):
@@ -550,6 +573,7 @@ else:
 
 # %%
 fov_from_K = None  # your function here
+fov_from_K = reference_solution("02", "fov_from_K", fov_from_K)
 
 
 def check_exercise_3(fn):
