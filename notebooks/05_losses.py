@@ -41,6 +41,7 @@ import matplotlib.pyplot as plt
 import torch
 
 from sparsepose_lite.cameras import canonicalize, look_at
+from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.model import SparsePoseConfig
 from sparsepose_lite.model.losses import (
     AdaptiveRobustLoss,
@@ -363,38 +364,82 @@ assert errors["chordal mean"] < errors["L2 (α=2)"]
 # The quaternion residual keeps its slope, which helps far-off cameras learn, and for the same
 # reason lets outliers pull hard: it needs the robust kernel.
 #
-# Why the robust kernels win: look at each observation's pull `|ψ(r_i)|` at the true
-# rotation. Under L2 the pull grows with the residual, so the 15 outliers outvote the 45
-# inliers; under Cauchy an outlier pulls *less* than an inlier.
+# Why the robust kernels win: look at the gradient at the true rotation, where a good
+# estimator should feel no net force. Each observation pulls with strength `|ψ(r_i)|` (the
+# slope of ρ at its residual, left), along its own direction on the sphere of rotations.
+# Strength alone does not decide where the estimate goes: pulls in opposite directions
+# cancel. What moves it is the **net gradient**: the vector sum of the observations' gradients
+# with respect to a small rotation update `R = exp(v) R*`, which we take for the inliers and
+# for the outliers separately (middle).
 
 # %%
 Rs, R_true, is_outlier = observations()
 res_true = rotation_residual(R_true[None], Rs, "quaternion").detach().requires_grad_(True)
-fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.0))
-share = {}
+
+
+def net_pull(kernel_alpha, group):
+    """The gradient, w.r.t. v at v = 0, of the summed loss of one group of observations."""
+    v = torch.zeros(3, requires_grad=True)
+    res = rotation_residual(axis_angle_to_matrix(v) @ R_true, Rs[group], "quaternion")
+    (grad,) = torch.autograd.grad(general_robust_loss(res, kernel_alpha, 0.05).sum(), v)
+    return grad
+
+
+fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(11.5, 3.2))
+net, strength = {}, {}
 for name in ("L2 (α=2)", "Cauchy (α=0)"):
-    pull = torch.autograd.grad(general_robust_loss(res_true, KERNELS[name], 0.05).sum(), res_true)[
-        0
-    ]
-    share[name] = float(pull[is_outlier].sum() / pull.sum())
+    (pull,) = torch.autograd.grad(
+        general_robust_loss(res_true, KERNELS[name], 0.05).sum(), res_true
+    )
+    strength[name] = float(pull[is_outlier].sum() / pull.sum())
+    net[name] = {
+        g: float(net_pull(KERNELS[name], sel).norm())
+        for g, sel in (("inliers", ~is_outlier), ("outliers", is_outlier))
+    }
     ax1.scatter(res_true.detach()[~is_outlier], pull[~is_outlier], s=10, label=f"{name}, inliers")
     ax1.scatter(
         res_true.detach()[is_outlier], pull[is_outlier], s=18, marker="x", label=f"{name}, outliers"
     )
 ax1.set_yscale("log")
 ax1.set_xlabel("residual 2 sin(θ/4) at the true rotation")
-ax1.set_ylabel("pull |ψ(r)|")
+ax1.set_ylabel("pull strength |ψ(r)|")
+ax1.set_title("each observation's pull strength", fontsize=10)
 ax1.legend(fontsize=7)
+x = torch.arange(2.0)
+for k, group in enumerate(("inliers", "outliers")):
+    ax2.bar(x + 0.38 * (k - 0.5), [net[n][group] for n in net], width=0.38, label=group)
+ax2.set_xticks(x, list(net))
+ax2.set_yscale("log")
+ax2.set_ylabel("|net gradient| at the truth")
+ax2.set_title("net pull of each group", fontsize=10)
+ax2.legend(fontsize=8)
 names = list(errors)
-ax2.barh(
+ax3.barh(
     names, [errors[n] for n in names], color=["0.6"] + ["tab:blue"] * len(KERNELS) + ["tab:green"]
 )
-ax2.set_xlabel("error of the estimate (deg)")
-ax2.invert_yaxis()
+ax3.set_xlabel("error of the estimate (deg)")
+ax3.set_title("where each estimate ends", fontsize=10)
+ax3.invert_yaxis()
 fig.tight_layout()
 plt.show()
-print({k: f"{100 * v:.0f}% of the total pull comes from outliers" for k, v in share.items()})
-assert share["L2 (α=2)"] > 0.5 > 0.1 > share["Cauchy (α=0)"]
+for name, groups in net.items():
+    share = groups["outliers"] / (groups["inliers"] + groups["outliers"])
+    print(
+        f"{name:13s}: outliers give {100 * strength[name]:3.0f}% of the pull strength, "
+        f"net pull of the outliers {groups['outliers']:7.1f} vs the inliers "
+        f"{groups['inliers']:6.1f} ({100 * share:.0f}% of the two)"
+    )
+# under L2 the outliers' net pull outweighs the inliers': the estimate is dragged off the
+# truth; under Cauchy it is a small fraction of theirs
+assert net["L2 (α=2)"]["outliers"] > 2 * net["L2 (α=2)"]["inliers"]
+assert net["Cauchy (α=0)"]["outliers"] < 0.1 * net["Cauchy (α=0)"]["inliers"]
+
+# %% [markdown]
+# Much of the pull strength cancels in the sum: the inliers surround the truth, so theirs
+# nearly cancels (what is left comes from the noise of 45 samples), and the outliers,
+# scattered at random, keep only a part of theirs. Under L2 that part is still several times
+# the inliers' net pull, so the minimum moves towards the outliers until the inliers pull back
+# as hard; under Cauchy it is a few percent of it, and the estimate stays near the inliers.
 
 # %% [markdown]
 # In SparsePose the residuals of one batch are those of many cameras in many sequences.
@@ -483,13 +528,13 @@ assert torch.allclose(plain(out, batch)[0], by_hand)
 # ## 6. Where c starts: a lesson from this project's training runs
 #
 # The paper does not say how `c` is initialised. This package first started it at `c = 1`,
-# and a model trained that way never left the "predict the identity" solution (run K in
-# `docs/learnability.md`), while the same run with the plain mean learned (run H). The reason
-# is visible in the gradients. This task's residuals are about 0.1 (quaternion distance), so
-# with `c = 1` every residual sits in the kernel's quadratic bowl: the pull `∂ρ/∂x` grows
-# with `x`, the sequences the model cannot solve yet (large residuals) dominate the batch, and
-# the ones it could learn from (small residuals) get almost no gradient. With `c` at the
-# residuals' median the pull saturates past `c`, and the small residuals count.
+# and a model trained that way never left the "predict the identity" solution, while the same
+# training with the plain mean learned (`docs/learnability.md`, on the paper's adaptive loss).
+# The reason is visible in the gradients. This task's residuals are about 0.1 (quaternion
+# distance), so with `c = 1` every residual sits in the kernel's quadratic bowl: the pull
+# `∂ρ/∂x` grows with `x`, the sequences the model cannot solve yet (large residuals) dominate
+# the batch, and the ones it could learn from (small residuals) get almost no gradient. With
+# `c` at the residuals' median the pull saturates past `c`, and the small residuals count.
 
 # %%
 solved = torch.full((6,), 0.03)  # residuals the model is learning to reduce
@@ -507,8 +552,14 @@ assert shares[1.0] < 0.2 < shares[float(x.detach().median())]
 # the learning rate per step, so going from 1 to 0.1 at lr 1e-4 takes tens of thousands of
 # steps. The package's switch `robust_scale_init="auto"` starts each kernel's `c` at the median
 # residual of the first training batch (once; the flag is saved with the model). With it the
-# paper's loss learns like the plain one (run N: 96.5 % RRA@15 on short baselines after 1,200
-# steps, where run K sat at the 90 % identity floor).
+# paper's loss learns like the plain one: 96.5 % RRA@15 on short baselines after 1,200 steps,
+# where the run started at `c = 1` stayed at the identity floor's 90 %.
+#
+# > **The shipped checkpoint departs from the paper here.** It was trained with the robust
+# > kernel off (`robust_loss=False`: the plain means of section 5). Its first training stage
+# > predates the `"auto"` start, and the later stages kept the same loss. Notebook 00 lists
+# > all of its departures from the paper; `sparsepose_lite/checkpoints/MODEL_CARD.md` says
+# > how it was trained.
 
 # %%
 auto = AdaptiveRobustLoss(scale_init="auto")
@@ -538,7 +589,7 @@ assert math.isclose(float(auto.scale.detach()), 0.08, rel_tol=1e-6)
 #
 # ## Exercises
 #
-# Each exercise has a check cell: fill in (replace `None`), rerun the check.
+# Each exercise has a check cell: fill in (replace `None`), rerun the cell.
 #
 # **1.** Iteratively reweighted least squares sees a robust loss as a weighted L2 with weights
 # `w(x) = ψ(x) / x`. Write `cauchy_weight(x, c)` for α = 0 in closed form (differentiate
@@ -546,6 +597,7 @@ assert math.isclose(float(auto.scale.detach()), 0.08, rel_tol=1e-6)
 
 # %%
 cauchy_weight = None  # your function here
+cauchy_weight = reference_solution("05", "cauchy_weight", cauchy_weight)
 
 
 def check_exercise_1(fn):
@@ -569,6 +621,7 @@ else:
 
 # %%
 quaternion_loss = None  # your function here
+quaternion_loss = reference_solution("05", "quaternion_loss", quaternion_loss)
 
 
 def check_exercise_2(fn):
@@ -589,20 +642,27 @@ else:
     check_exercise_2(quaternion_loss)
 
 # %% [markdown]
-# **3.** Rerun the experiment of section 4 *without* outliers (`experiment(n_outliers=0)`)
-# and store its result as `no_outliers = experiment(n_outliers=0)`. Which α does the adaptive
-# loss choose now, and which kernel wins? The check states what you should find: with clean
-# Gaussian-like noise, the adaptive loss moves to α near 2 (L2), and L2 is as good as any.
+# **3.** Rerun the experiment of section 4 *without* outliers and store its result as
+# `no_outliers` (the errors and the learned `(α, c)`, as `experiment` returns them). Then read
+# it: which α does the adaptive loss choose now, and which kernel wins? Why, given what
+# section 2 says about the density each α stands for?
 
 # %%
 no_outliers = None  # your result here
+no_outliers = reference_solution("05", "no_outliers", no_outliers, experiment=experiment)
 
 
 def check_exercise_3(result):
-    errs, (alpha, _) = result
-    assert alpha > 1.5, f"learned alpha {alpha:.2f}"
-    assert errs["L2 (α=2)"] <= min(errs.values()) + 0.3
-    print(f"exercise 3: correct (α = {alpha:.2f}, L2 error {errs['L2 (α=2)']:.2f}°)")
+    errs, (alpha, c) = result
+    # recomputed from the pieces of section 4: the same observations, no outliers
+    Rs_clean, R_clean, _ = observations(n_outliers=0)
+    kernel = AdaptiveRobustLoss(scale_init=0.1)
+    err_adaptive = math.degrees(geodesic_angle(robust_average(Rs_clean, kernel=kernel), R_clean))
+    err_l2 = math.degrees(geodesic_angle(robust_average(Rs_clean, KERNELS["L2 (α=2)"]), R_clean))
+    assert math.isclose(errs["adaptive"], err_adaptive, abs_tol=1e-6)
+    assert math.isclose(errs["L2 (α=2)"], err_l2, abs_tol=1e-6)
+    assert math.isclose(alpha, float(kernel.alpha.detach()), abs_tol=1e-6)
+    print("exercise 3: correct; now read the learned α and the errors in your result")
 
 
 if no_outliers is None:
