@@ -20,7 +20,7 @@
 # paper and its peers by hand on a small example, checks them against the package, and then
 # runs the reference points every result is reported beside: two *floors* that never look
 # at the images, and two classical pipelines (COLMAP and OpenCV), which work on dense video
-# and break down on the sparse, wide-baseline views SparsePose is made for.
+# and often fail to place cameras on the sparse, wide-baseline views SparsePose is made for.
 #
 # **What you will learn**
 #
@@ -29,12 +29,15 @@
 # 3. t@0.2 (the paper's translation accuracy in the canonical frame), by hand.
 # 4. How failures (unregistered cameras) and the averaging over categories are counted.
 # 5. The floors: what a method scores by knowing the camera prior and nothing else.
-# 6. COLMAP and OpenCV on dense views (they succeed) and on sparse views (they fail).
+# 6. COLMAP and OpenCV on dense and on sparse views of one sequence, and what they score on the
+#    whole test set, beside the shipped model.
 #
 # Everything comes from the installed package; about a minute on a CPU.
 
 # %%
+import json
 import math
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -45,12 +48,15 @@ from sparsepose_lite.alignment import apply_similarity, umeyama
 from sparsepose_lite.baselines import PoseProblem, get_method
 from sparsepose_lite.cameras import camera_centers, canonicalize
 from sparsepose_lite.data.dataset import sample_frame_indices
-from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
+from sparsepose_lite.exercises import reference_solution
+from sparsepose_lite.metrics import aggregate_metrics, camera_center_errors, camera_metrics
 from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle, random_rotations
 from sparsepose_lite.world import make_sequence, sample_orbit
 
 torch.set_num_threads(2)
 plt.rcParams["figure.dpi"] = 80
+plt.rcParams.update({"axes.labelsize": 9, "xtick.labelsize": 8, "ytick.labelsize": 8})
+REPO = Path("..").resolve()  # the notebooks run from notebooks/ in the repository
 gen = torch.Generator().manual_seed(0)
 
 # %% [markdown]
@@ -278,10 +284,12 @@ for n_views in Cs:
 fig, axs = plt.subplots(1, 2, figsize=(8, 2.8))
 for name in floors:
     for ax, key in zip(axs, ("rra@15", "cc@0.2"), strict=True):
-        ax.plot(Cs, scores[name][key], "o-", label=name)
-        ax.set_title(key, fontsize=10)
-        ax.set_xlabel("C (views)")
-        ax.set_ylim(0, 1)
+        ax.plot(Cs, [100 * v for v in scores[name][key]], "o-", label=name)
+        ax.set_title(f"{key.upper()} of the floors (30 orbits per C)", fontsize=10)
+        ax.set_xlabel("number of views C")
+        ax.set_ylabel(f"{key.upper()} (%)")
+        ax.set_ylim(-2, 102)
+        ax.grid(alpha=0.3)
 axs[0].legend(fontsize=8)
 fig.tight_layout()
 plt.show()
@@ -305,12 +313,12 @@ assert scores["random"]["cc@0.2"][0] > 3 * scores["random"]["cc@0.2"][-1]  # len
 assert max(scores["identity"]["rra@15"]) < 0.05 and max(scores["random"]["rra@15"]) < 0.1
 
 # %% [markdown]
-# ## 7. COLMAP and OpenCV: dense views succeed, sparse views fail
+# ## 7. COLMAP and OpenCV on dense and sparse views
 #
 # The classical answer to camera poses is structure from motion: detect SIFT features,
 # match them between images, estimate two-view geometry with RANSAC, and (COLMAP) grow a
 # reconstruction by bundle adjustment. It needs many shared, well-textured features between
-# views, so it shines on a video and breaks on a few views far apart. The package wraps both
+# views, so it shines on a video and often fails on a few views far apart. The package wraps both
 # behind the same interface as every other method (`get_method("colmap")`,
 # `get_method("opencv")`; the known intrinsics are held fixed).
 #
@@ -386,10 +394,9 @@ plt.show()
 
 # %% [markdown]
 # Checked: on dense views both pipelines place every camera, with rotations within 15°; on
-# sparse views they register few cameras or none, and score near or below the floors. This
-# is the gap SparsePose is for. (COLMAP is given a fair chance: its textures are non-periodic
-# photographs, its images 384 px, its intrinsics exact; the dense control shows that the
-# pipeline and the conventions are right.)
+# the sparse views of this sequence they register few cameras or none. (COLMAP is given a fair
+# chance: its textures are non-periodic photographs, its images 384 px, its intrinsics exact;
+# the dense control shows that the pipeline and the conventions are right.)
 
 # %%
 for method_name in methods:
@@ -397,6 +404,51 @@ for method_name in methods:
     assert res.registered.all() and m["rra@15"] >= 0.9, (method_name, m)
     res, m = results[method_name, "sparse"]
     assert m["rra@15"] < 0.5, (method_name, m)
+
+# %% [markdown]
+# One sequence is one draw. The package's full evaluation protocol (`results/full`: 104
+# held-out sequences for each C, the classical methods on 512² renders, the learned methods
+# with the shipped checkpoint) shows what happens on average. Its committed summary:
+
+# %%
+summary = json.loads((REPO / "results/full/eval/summary.json").read_text())["results"]
+shown = [
+    m for m in ("identity", "colmap", "opencv", "sparsepose", "sparsepose-sync") if m in summary
+]
+views_full = sorted(int(c) for c in summary[shown[0]])
+print("RRA@15 (%), and the cameras registered (%) in brackets")
+print(f"{'method':16s}" + "".join(f"{f'C={c}':>12s}" for c in views_full))
+for name in shown:
+    cells = []
+    for c in views_full:
+        mean = summary[name][str(c)]["mean"]
+        cells.append(f"{100 * mean['rra@15']:5.1f} ({100 * mean['registered']:3.0f})")
+    print(f"{name:16s}" + "".join(f"{x:>12s}" for x in cells))
+for name in ("colmap", "opencv"):
+    if name in summary and "sparsepose" in summary:
+        ahead = [
+            c
+            for c in views_full
+            if summary[name][str(c)]["mean"]["rra@15"]
+            > summary["sparsepose"][str(c)]["mean"]["rra@15"]
+        ]
+        print(f"{name} above the shipped model (one pass) in RRA@15 at C = {ahead}")
+
+# %% [markdown]
+# So "classical methods fail on sparse views" is only half true. They *fail often*: COLMAP
+# registers a fifth of the cameras or fewer at C ≤ 5, OpenCV about a third at C = 3. But what
+# they register they mostly get right: a pair can only be right if both of its cameras are
+# registered, so RRA@15 stays below the registered share, and COLMAP's almost reaches it. On
+# these synthetic scenes, with exact intrinsics and well-textured objects, that is enough for
+# OpenCV to score above the shipped model at every C, and COLMAP from C = 5 or 6 on. The
+# paper's claim that SparsePose beats them is *not* reproduced by this package's CPU-trained
+# model yet; notebook 08 sets every figure of the paper beside ours.
+
+# %%
+for name in ("colmap", "opencv"):
+    for c in views_full:
+        mean = summary[name][str(c)]["mean"]
+        assert mean["rra@15"] <= mean["registered"] + 1e-9  # no pair without both cameras
 
 # %% [markdown]
 # ## Summary
@@ -408,12 +460,14 @@ for method_name in methods:
 # * **t@0.2** compares translations in the canonical frame, with camera 0 as the alignment.
 # * Unregistered cameras count as wrong; results are averaged per category, then over
 #   categories.
-# * The floors (`identity`, `random`) are reported beside every method; COLMAP and OpenCV
-#   recover dense views and fail on sparse wide-baseline ones.
+# * The floors (`identity`, `random`) are reported beside every method.
+# * COLMAP and OpenCV recover dense views. On sparse wide-baseline views they often fail to
+#   register cameras, but what they register is mostly right: on the full protocol OpenCV
+#   scores above the shipped model at every C.
 #
 # ## Exercises
 #
-# Each exercise has a check cell: fill in (replace `None`), rerun the check.
+# Each exercise has a check cell: fill in (replace `None`), rerun the cell.
 #
 # **1.** Write `my_rra(R_pred, R_gt, theta_deg)` for `(C, 3, 3)` inputs without loops over
 # pairs (hint: `torch.triu_indices`). The check compares with `camera_metrics` on random
@@ -421,6 +475,7 @@ for method_name in methods:
 
 # %%
 my_rra = None  # your function here
+my_rra = reference_solution("06", "my_rra", my_rra)
 
 
 def check_exercise_1(fn):
@@ -446,24 +501,28 @@ else:
 # scene scales of the centroid. For the 30 orbits of section 6 at C = 3 (orbit `1000 + k`,
 # frames `sample_frame_indices(100, 3, np.random.default_rng(k))`), compute the smallest
 # distance from the true centroid to a true centre, divided by the scene scale, and store the
-# 30 values as `centroid_distances`. The check confirms that all are above 0.2.
+# 30 values as `centroid_distances`. Are they all above 0.2?
 
 # %%
 centroid_distances = None  # your result here
+centroid_distances = reference_solution("06", "centroid_distances", centroid_distances)
 
 
 def check_exercise_2(values):
-    ref = []
+    # the CC metric's own errors of the identity floor: each camera's distance from where the
+    # alignment puts the floor's one point, in scene scales
+    identity, ref = get_method("identity"), []
     for k in range(30):
         o = sample_orbit(1000 + k, n_frames=100)
         idx = sample_frame_indices(100, 3, np.random.default_rng(k)).tolist()
-        c = camera_centers(o.R[idx].double(), o.t[idx].double())
-        d = (c - c.mean(0)).norm(dim=-1)
-        ref.append(float(d.min() / d.max()))
+        res = identity(PoseProblem(images=torch.zeros(3, 3, 8, 8), K=o.K[idx], seed=k))
+        R_true, t_true = o.R[idx].double(), o.t[idx].double()
+        ref.append(
+            float(camera_center_errors(res.R.double(), res.t.double(), R_true, t_true).min())
+        )
     assert len(values) == 30
     assert np.allclose(np.asarray(values, dtype=float), ref, atol=1e-5)
-    assert min(ref) > 0.2
-    print(f"exercise 2: correct (smallest: {min(ref):.2f} scene scales, so no camera can pass)")
+    print("exercise 2: correct")
 
 
 if centroid_distances is None:
@@ -475,21 +534,27 @@ else:
 # **3.** t@0.2 depends on which camera is camera 0, RRA does not. For the example of
 # section 1, build `t_by_reference`: a list of C values, the t@0.2 obtained when camera k is
 # moved to the front (the same permutation applied to prediction and truth), k = 0..C-1.
+# Which reference camera gives the worst t@0.2, and why that one?
 
 # %%
 t_by_reference = None  # your result here
+t_by_reference = reference_solution(
+    "06", "t_by_reference", t_by_reference, R_pred=R_pred, t_pred=t_pred, R_gt=R_gt, t_gt=t_gt
+)
 
 
 def check_exercise_3(values):
     assert len(values) == C
     for k in range(C):
+        # section 4 by hand, with camera k as the reference
         order = [k] + [i for i in range(C) if i != k]
-        m = camera_metrics(R_pred[order], t_pred[order], R_gt[order], t_gt[order])
-        assert math.isclose(float(values[k]), m["t@0.2"]), (k, values[k], m["t@0.2"])
-        assert math.isclose(m["rra@15"], package["rra@15"])  # RRA: the same for every reference
-    print(
-        f"exercise 3: correct (t@0.2 by reference camera: {[round(float(v), 2) for v in values]})"
-    )
+        Rg_k, tg_k = canonicalize(R_gt[order], t_gt[order])
+        Rp_k, tp_k = canonicalize(R_pred[order], t_pred[order])
+        centres = camera_centers(Rg_k, tg_k)
+        scale_k = (centres - centres.mean(0)).norm(dim=-1).max()
+        by_hand = float((((tp_k - tg_k).norm(dim=-1) / scale_k)[1:] < 0.2).double().mean())
+        assert math.isclose(float(values[k]), by_hand), k
+    print("exercise 3: correct")
 
 
 if t_by_reference is None:
