@@ -408,6 +408,42 @@ def test_make_figures_reruns_then_reuses_its_caches(tiny, tmp_path):
     assert json.loads((out / fg.CACHE_KEYS).read_text())["lstm_steps.csv"]["trained_steps"] == 2
 
 
+def test_make_figures_reruns_only_the_evaluated_categories(tiny, tmp_path):
+    from sparsepose_lite.data.co3d import list_categories
+
+    first, *others = list_categories(tiny / "root")
+    assert others  # the root holds more than the evaluated category
+    results = tmp_path / "eval"
+    evaluate(
+        tiny / "root",
+        ["identity", "sparsepose"],
+        [3],
+        1,
+        results,
+        checkpoint=str(tiny / "model.pt"),
+        categories=[first],
+        progress=False,
+    )
+    out = tmp_path / "figs"
+    fg.make_figures(
+        results,
+        out,
+        checkpoint=tiny / "model.pt",
+        pose_views=(3,),
+        pose_sequences=2,
+        steps=(0, 2),
+        only=["camera_centers", "lstm_steps"],
+        progress=False,
+    )
+    steps = fg.read_lstm_steps_csv(out / "lstm_steps.csv")
+    poses = [json.loads(x) for x in (out / "poses.jsonl").read_text().splitlines()]
+    assert {r["category"] for r in steps} == {first} == {p["category"] for p in poses}
+    # step 2 (the trained T) is what evaluate scored for sparsepose on that sequence
+    summary = json.loads((results / "summary.json").read_text())
+    at_t = [r["rra@15"] for r in steps if r["steps"] == 2]
+    assert at_t == [pytest.approx(summary["results"]["sparsepose"]["3"]["mean"]["rra@15"])]
+
+
 def test_cli_figures(tmp_path, capsys):
     results = write_results(tmp_path / "eval")
     assert cli.main(["figures", "--results", str(results), "--only", "rot_trans,timing"]) == 0

@@ -125,6 +125,12 @@ class _Run:
         return list(dict.fromkeys(r["method"] for r in self.rows))
 
     @property
+    def categories(self) -> list[str]:
+        """The evaluated categories: the re-runs score the same sequences, not the root's
+        others."""
+        return sorted({r["category"] for r in self.rows})
+
+    @property
     def floor_rows(self) -> list[dict[str, Any]]:
         return [r for r in self.rows if r["method"] in FLOORS]
 
@@ -272,6 +278,7 @@ def _camera_centers_figure(
             seed=run.eval_seed(),
             progress=run.progress,
             stored=stored_poses(run.results, run.checkpoint_sha),
+            categories=run.categories,
         )
         write_jsonl(run.out / "poses.jsonl", examples)
         run.remember("poses.jsonl", key)
@@ -312,6 +319,7 @@ def _lstm_steps_figure(
             steps,
             seed=run.eval_seed(),
             progress=run.progress,
+            categories=run.categories,
         )
         write_csv(run.out / "lstm_steps.csv", records)
         run.remember("lstm_steps.csv", key)

@@ -27,11 +27,13 @@ def compute_pose_examples(
     seed: int = 0,
     progress: bool = True,
     stored: dict[tuple, dict] | None = None,
+    categories: Sequence[str] | None = None,
 ) -> list[dict[str, Any]]:
     """Poses of ``methods`` on ``sequences`` sequences (different categories) at each C.
 
     ``stored`` maps ``(method, C, category, sequence)`` to an ``evaluate`` record holding the
     poses (``R``, ``t``, ``cameras_registered``): those are reused, the rest are run.
+    ``categories``: the evaluated ones (default: all of the root's).
 
     Returns:
         one dict per (C, sequence, method): ``method, views, category, sequence`` and lists
@@ -46,7 +48,7 @@ def compute_pose_examples(
     stored = stored or {}
     models: dict[str, Any] = {}
     out = []
-    problems = EvaluationProblems(data, seed=seed)
+    problems = EvaluationProblems(data, _sorted(categories), seed=seed)
     cases = [case for C in views for case in problems.cases(C, sequences, per_category=False)]
     bar = tqdm(
         total=len(cases) * len(methods),
@@ -78,6 +80,12 @@ def compute_pose_examples(
     return out
 
 
+def _sorted(categories: Sequence[str] | None) -> list[str] | None:
+    """The root's order (sorted, :func:`sparsepose_lite.data.co3d.list_categories`), so that a
+    subset picks its sequences as the evaluation of the whole root would."""
+    return sorted(categories) if categories else None
+
+
 def _example(name, case, sample, R, t, reg) -> dict[str, Any]:
     return {
         "method": name,
@@ -100,9 +108,11 @@ def lstm_steps_poses(
     max_steps: int = max(LSTM_STEPS),
     seed: int = 0,
     progress: bool = True,
+    categories: Sequence[str] | None = None,
 ):
     """The checkpoint's poses after 0..``max_steps`` refinement steps on the evaluation's
-    problems: yields ``(C, sequence, sample, R_steps (S+1, C, 3, 3), t_steps (S+1, C, 3))``.
+    problems (of ``categories``, default all of the root's): yields ``(C, sequence, sample,
+    R_steps (S+1, C, 3, 3), t_steps (S+1, C, 3))``.
 
     The model runs once per problem with ``refine_steps = max_steps``. The refiner's sample
     points come from one generator, drawn step after step, so step k of this run equals a run
@@ -119,7 +129,7 @@ def lstm_steps_poses(
         model.refiner.cfg = model.refiner.cfg.replace(refine_steps=max(1, int(max_steps)))
     # what evaluate gives the learned methods: crops at the model's size
     crops = SimpleNamespace(crop=True, needs_images=True, image_size=model.cfg.image_size)
-    problems = EvaluationProblems(data, seed=seed)
+    problems = EvaluationProblems(data, _sorted(categories), seed=seed)
     cases = [case for C in views for case in problems.cases(C, sequences)]
     for case in tqdm(
         cases, desc="figures: LSTM steps", unit="seq", disable=not progress, dynamic_ncols=True
@@ -137,9 +147,11 @@ def lstm_steps_records(
     steps: Sequence[int] = LSTM_STEPS,
     seed: int = 0,
     progress: bool = True,
+    categories: Sequence[str] | None = None,
 ) -> list[dict[str, Any]]:
     """Metrics of the checkpoint after each number of refinement steps in ``steps``
-    (poses from :func:`lstm_steps_poses`; step 0 = the initial estimate).
+    (poses from :func:`lstm_steps_poses`; step 0 = the initial estimate), on the sequences
+    of ``categories`` (default: all of the root's).
 
     Returns:
         one dict per (steps, C, sequence) with ``steps, views, category, sequence`` and the
@@ -152,7 +164,7 @@ def lstm_steps_records(
         raise ValueError(f"steps must be >= 0, got {steps}")
     out = []
     for C, seq, sample, R_steps, t_steps in lstm_steps_poses(
-        checkpoint, data, views, sequences, steps[-1], seed, progress
+        checkpoint, data, views, sequences, steps[-1], seed, progress, categories
     ):
         for k in steps:
             if k >= R_steps.shape[0]:
