@@ -30,6 +30,16 @@
 # 5. What synchronising C reference passes buys on the whole orbit, and where it stops.
 # 6. What exactly is wrong at wide baselines: the axis of the rotation, or its angle.
 #
+# > **Departures from the paper.** The shipped checkpoint is not the paper's model. It is the
+# > package's `quick` model, trained in about two CPU hours, and it differs in five ways:
+# > each view is stacked with the reference view as one 6-channel input (`encoder_input=
+# > "paired"`; the paper encodes each image alone); the robust kernel is off (`robust_loss=
+# > False`); a 64-pixel CNN trained from scratch replaces DINO ViT-B/8 at 224 pixels; the
+# > refiner samples P = 64 points over T = 4 steps (the paper: 1,000 points, 10 steps); and the
+# > initial translation is read as an offset from the camera that looks at the canonical
+# > centre (`init_translation="look_at"`). Notebook 00 checks each one against the
+# > checkpoint's config; `sparsepose_lite/checkpoints/MODEL_CARD.md` says how it was trained.
+#
 # Everything comes from the installed package; about a minute on a CPU.
 
 # %%
@@ -45,8 +55,9 @@ from sparsepose_lite.cameras import camera_centers
 from sparsepose_lite.data.dataset import collate, to_model_batch
 from sparsepose_lite.data.heldout import heldout_dataset
 from sparsepose_lite.evaluation import heldout_metrics
+from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.figures import pair_errors_by_angle
-from sparsepose_lite.metrics import camera_metrics
+from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
 from sparsepose_lite.model import load_model, predict_poses, shipped_checkpoint
 from sparsepose_lite.model.synchronise import (
     all_reference_poses,
@@ -82,7 +93,9 @@ cfg = model.cfg
 n_params = sum(p.numel() for p in model.parameters())
 print(
     f"{n_params / 1e6:.2f} M parameters; input {cfg.image_size}x{cfg.image_size}, "
-    f"encoder {cfg.encoder} ({cfg.encoder_input} input), {cfg.refine_steps} refinement steps"
+    f"encoder {cfg.encoder} ({cfg.encoder_input} input), {cfg.refine_steps} refinement steps "
+    f"of {cfg.n_points} points, robust loss {cfg.robust_loss}, "
+    f"initial translation {cfg.init_translation}"
 )
 
 
@@ -104,8 +117,19 @@ fig, _ = viz.image_grid(
 )
 plt.show()
 
+# %% [markdown]
+# The refiner samples random 3D points around the object, so `predict_poses` takes a `seed`: the
+# same seed gives the same poses. Another seed gives the same initial estimate and a slightly
+# different refinement, and how little it moves says how little this refiner does.
+
 # %%
-assert torch.equal(out["R"][0], torch.eye(3)) and torch.equal(out["t"][0], torch.zeros(3))
+images0, K0 = batch["images"][0], batch["K"][0]
+runs = [predict_poses(model, images0, K0, seed=s, return_steps=True) for s in (0, 0, 1)]
+assert torch.equal(runs[0]["R"], runs[1]["R"])  # same seed, same poses
+assert torch.equal(runs[0]["R_steps"][0], runs[2]["R_steps"][0])  # init: no random points
+moved = torch.rad2deg(geodesic_angle(runs[0]["R"], runs[2]["R"]))
+print(f"another seed moves the refined rotations by {float(moved.max()):.2f}° at most")
+assert 0 < float(moved.max()) < 5
 
 # %% [markdown]
 # ## 2. Short arcs and the whole orbit
@@ -145,7 +169,9 @@ assert acc[6] > 0.8 and acc["whole"] < acc[40] < acc[6]
 
 # %%
 with torch.no_grad():
-    M, _ = all_reference_poses(model, batch["images"], batch["K"], batch["mask"])
+    M, _ = all_reference_poses(
+        model, batch["images"], batch["K"], batch["mask"], torch.Generator().manual_seed(3)
+    )
 R_gt = batch["R"]
 M_true = R_gt[:, None, :] @ R_gt[:, :, None].transpose(-1, -2)  # [b, r, i] = R_i R_r^T
 off = ~torch.eye(9, dtype=torch.bool).expand(16, 9, 9)
@@ -161,11 +187,12 @@ for lo, hi in zip(bins[:-1], bins[1:], strict=True):
     print(f"predicted {lo:3d}-{hi:3d} deg: {n_sel:4d} estimates, {100 * rate:5.1f} % within 15°")
 
 fig, ax = plt.subplots(figsize=(4.5, 3))
-ax.scatter(pred_deg, err_deg, s=3, alpha=0.4)
-ax.axhline(15, color="k", lw=0.8, ls="--")
+ax.scatter(pred_deg, err_deg, s=3, alpha=0.4, label="one (reference, view) estimate")
+ax.axhline(15, color="k", lw=0.8, ls="--", label="15° (RRA@15)")
 ax.set_xlabel("predicted relative rotation (deg)")
 ax.set_ylabel("error (deg)")
-ax.set_title("one estimate per (reference, view) pair")
+ax.set_title("error against the predicted angle", fontsize=10)
+ax.legend(fontsize=8, loc="upper left")
 fig.tight_layout()
 plt.show()
 
@@ -251,8 +278,11 @@ for name, label in (("one", "one pass"), ("sync", "synchronised")):
 # The analyses below look inside these passes, on the batch of section 1:
 
 # %%
-with torch.no_grad():
-    sync = synchronised_poses(model, batch["images"], batch["K"], batch["mask"])
+with torch.no_grad():  # the same reference passes as M of section 3 (the same generator seed)
+    sync = synchronised_poses(
+        model, batch["images"], batch["K"], batch["mask"], torch.Generator().manual_seed(3)
+    )
+assert torch.equal(sync["R_single"], M[:, 0])
 
 # %% [markdown]
 # Where does the gain come from? Score each pair of cameras on its own, sorted by the true angle
@@ -322,7 +352,7 @@ plt.show()
 # %% [markdown]
 # On 16 sequences the camera-centre score moves by a few points either way (translations keep
 # pass 0's offsets; only the rotations are synchronised). On the package's larger evaluation
-# (`docs/learnability.md`, section 10), synchronisation adds
+# (`docs/learnability.md`, on multi-reference synchronisation), synchronisation adds
 # about 6 points of RRA@15 on the whole orbit (11 at C = 9) and 8 points on 40-frame windows,
 # and the gain grows with C: more views give more paths between far views. It cannot create
 # what no pass knows. Where every pass is wrong about a view, the synchronised answer is wrong
@@ -340,54 +370,100 @@ assert res["sync_rra@15"] > res["one_rra@15"]
 # axes up (`rotation_axes`), so that the direction of the turn moves into the *sign* of the
 # angle (`signed_yaw`: positive for a turn about the camera's up direction, `-y` in OpenCV).
 # Then compare the two parts separately, for the 1152 pass estimates `M` of section 3, by the
-# true angle:
+# true angle. Two tests, for every estimate:
+#
+# * each part on its own: the angle between the two axes, and the difference of the two signed
+#   angles;
+# * each part *corrected*: rebuild the estimate with the true signed angle about its own axis
+#   (only the axis left wrong), or with its own signed angle about the true axis (only the
+#   angle left wrong), and measure the error that remains. If all of the error sits in the
+#   angle, correcting the angle removes it and correcting the axis changes nothing.
 
 # %%
 true_deg = torch.rad2deg(geodesic_angle(M_true, torch.eye(3)))[off]
-axis_err = torch.rad2deg(
-    torch.arccos((rotation_axes(M) * rotation_axes(M_true)).sum(-1).clamp(-1, 1))
-)[off]
-yaw_err = torch.rad2deg(signed_yaw(M) - signed_yaw(M_true))[off]
+axes_pred, axes_true = rotation_axes(M)[off], rotation_axes(M_true)[off]
+yaw_pred, yaw_true = signed_yaw(M)[off], signed_yaw(M_true)[off]
+axis_err = torch.rad2deg(torch.arccos((axes_pred * axes_true).sum(-1).clamp(-1, 1)))
+yaw_err = torch.rad2deg(yaw_pred - yaw_true)
 yaw_err = (yaw_err + 180) % 360 - 180  # wrapped to (-180, 180]
-wrong_way = (torch.sign(signed_yaw(M)) != torch.sign(signed_yaw(M_true)))[off]
+wrong_way = torch.sign(yaw_pred) != torch.sign(yaw_true)
+full_err = torch.rad2deg(geodesic_angle(M, M_true))[off]
+only_axis_wrong = torch.rad2deg(
+    geodesic_angle(axis_angle_to_matrix(axes_pred * yaw_true[:, None]), M_true[off])
+)
+only_angle_wrong = torch.rad2deg(
+    geodesic_angle(axis_angle_to_matrix(axes_true * yaw_pred[:, None]), M_true[off])
+)
 parts = {}
 for lo, hi in ((0, 40), (40, 90), (90, 180.01)):
     sel = (true_deg >= lo) & (true_deg < hi)
-    parts[lo] = (
-        float((axis_err[sel] < 20).float().mean()),
-        float((yaw_err[sel].abs() < 15).float().mean()),
-        float(wrong_way[sel].float().mean()),
+    parts[lo] = {
+        "axis within 20°": float((axis_err[sel] < 20).float().mean()),
+        "axis error, 90th percentile": float(axis_err[sel].quantile(0.9)),
+        "signed angle within 15°": float((yaw_err[sel].abs() < 15).float().mean()),
+        "wrong way": float(wrong_way[sel].float().mean()),
+        "within 15° as predicted": float((full_err[sel] < 15).float().mean()),
+        "angle corrected": float((only_axis_wrong[sel] < 15).float().mean()),
+        "axis corrected": float((only_angle_wrong[sel] < 15).float().mean()),
+    }
+    p = parts[lo]
+    print(
+        f"true {lo:3d}-{hi:3.0f}°: axis within 20° {100 * p['axis within 20°']:5.1f} % "
+        f"(90th percentile {p['axis error, 90th percentile']:4.1f}°), signed angle within 15° "
+        f"{100 * p['signed angle within 15°']:5.1f} %, turns the wrong way "
+        f"{100 * p['wrong way']:5.1f} %"
     )
     print(
-        f"true {lo:3d}-{hi:3.0f} deg: axis within 20° {100 * parts[lo][0]:5.1f} %, "
-        f"signed angle within 15° {100 * parts[lo][1]:5.1f} %, turns the wrong way "
-        f"{100 * parts[lo][2]:5.1f} %"
+        f"{'':14s}within 15°: as predicted {100 * p['within 15° as predicted']:5.1f} %, "
+        f"angle corrected {100 * p['angle corrected']:5.1f} %, "
+        f"axis corrected {100 * p['axis corrected']:5.1f} %"
     )
 
-fig, axs = plt.subplots(1, 2, figsize=(8, 3), sharex=True, sharey=True)
-for ax, values, title in (
-    (axs[0], axis_err, "axis error (both pointed up)"),
-    (axs[1], yaw_err, "signed-angle error"),
-):
-    ax.scatter(true_deg, values, s=3, alpha=0.4)
-    ax.axhline(0, color="k", lw=0.8)
+fig, axs = plt.subplots(1, 3, figsize=(12, 3.3))
+axs[0].scatter(true_deg, axis_err, s=3, alpha=0.4, label="one estimate")
+axs[0].axhline(20, color="k", lw=0.8, ls="--", label="20°")
+axs[0].set_title("axis error (both axes pointed up)", fontsize=10)
+axs[1].scatter(true_deg, yaw_err, s=3, alpha=0.4, label="one estimate")
+for sign in (1, -1):
+    axs[1].axhline(sign * 15, color="k", lw=0.8, ls="--", label="±15°" if sign > 0 else None)
+axs[1].set_title("signed-angle error", fontsize=10)
+for ax in axs[:2]:
     ax.set_xlabel("true relative rotation (deg)")
-    ax.set_title(title)
-axs[0].set_ylabel("error (deg)")
+    ax.set_ylabel("error (deg)")
+    ax.legend(fontsize=8, loc="upper left")
+labels = ["0-40°", "40-90°", "90-180°"]
+x = np.arange(3)
+for k, key in enumerate(("within 15° as predicted", "angle corrected", "axis corrected")):
+    axs[2].bar(x + 0.27 * (k - 1), [100 * parts[lo][key] for lo in parts], width=0.27, label=key)
+axs[2].set_xticks(x, labels)
+axs[2].set_xlabel("true relative rotation")
+axs[2].set_ylabel("estimates within 15° (%)")
+axs[2].set_ylim(0, 135)  # room for the legend above the bars
+axs[2].set_yticks([0, 20, 40, 60, 80, 100])
+axs[2].set_title("with one part corrected", fontsize=10)
+axs[2].legend(fontsize=8, loc="upper right")
 fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# Past 40° the model finds the axis almost every time. All of its error is in one number, the
-# signed angle about that axis: spread over tens of degrees, and often of the wrong sign (a turn
-# to the left read as one to the right). So the wide-baseline problem here is a 1-D one.
-# `docs/learnability.md` (section 16) tries a classification head over that angle (`yaw_bins`):
-# it reads medium angles better and far ones worse. The evidence for a precise far angle has to
-# come from the features.
+# Past 40° the model finds the axis almost every time (nine in ten within about 15° of the
+# truth, at every angle). Nearly all of its error is in one number, the signed angle about
+# that axis: spread over tens of degrees, and often of the wrong sign (a turn to the left read
+# as one to the right). Correcting that one number puts most estimates within 15°; correcting
+# the axis instead leaves them almost as wrong as they were. Not quite *all* the error, though:
+# past 90° an axis a few degrees off still moves a large rotation by more than 15° for about a
+# quarter of the estimates. So the wide-baseline problem here is nearly a 1-D one. The
+# research log (`docs/learnability.md`, on the axis and the angle) tries a classification
+# head over that angle: it reads medium angles better and far ones worse. The evidence for a
+# precise far angle has to come from the features.
 
 # %%
-assert parts[40][0] > 0.9 and parts[90][0] > 0.9  # the axis: right
-assert parts[90][1] < 0.5 * parts[90][0]  # the angle: mostly wrong past 90 deg
+for lo in (40, 90):
+    p = parts[lo]
+    assert p["axis within 20°"] > 0.9  # the axis: right, past 40 degrees as well
+    assert p["angle corrected"] > 2 * p["within 15° as predicted"]  # the angle: the error
+    assert p["axis corrected"] < p["within 15° as predicted"] + 0.15  # the axis: little of it
+assert parts[90]["signed angle within 15°"] < 0.5 * parts[90]["axis within 20°"]
 
 # %% [markdown]
 # ## Summary
@@ -396,7 +472,7 @@ assert parts[90][1] < 0.5 * parts[90][0]  # the angle: mostly wrong past 90 deg
 #   (`predict_poses`). It is accurate on short arcs and far from the paper on the whole orbit.
 # * The model is more often right about relative rotations it predicts as short.
 # * Past 40° its relative rotations turn about the right axis, by the wrong amount and often
-#   the wrong way: the wide-baseline error is in one number.
+#   the wrong way: nearly all of the wide-baseline error is in one number, the signed angle.
 # * Running it once per reference view measures every relative rotation from both ends.
 #   Synchronising those measurements, with a short-edge prior and robust weights, gives one
 #   consistent set of rotations and more accuracy on wide baselines, with no training and at C
@@ -404,30 +480,42 @@ assert parts[90][1] < 0.5 * parts[90][0]  # the angle: mostly wrong past 90 deg
 #
 # ## Exercises
 #
-# Each exercise has a check cell: fill in (replace `None`), rerun the check.
+# Each exercise has a check cell: fill in (replace `None`), rerun the cell.
 #
 # **1.** Turn off the prior (`prior_deg=0`) and, separately, the robust weight
 # (`sigma_deg=0`) in `synchronise_rotations(M, batch["mask"], ...)`. Store the mean RRA@15
-# over the 16 sequences of section 5 (translations as in `synchronised_poses`:
-# `t = t_single + R_single[..., :, 2] - R[..., :, 2]`) in a dict
-# `ablation = {"no prior": ..., "no robust weight": ...}`. Which ingredient matters more here?
+# over the 16 sequences of section 3 in a dict `ablation = {"no prior": ...,
+# "no robust weight": ...}` (RRA depends on the rotations alone: `camera_metrics` takes any
+# translations, e.g. `sync["t"]`). Which ingredient matters more here?
 
 # %%
 ablation = None  # your result here
+ablation = reference_solution("07", "ablation", ablation, M=M, batch=batch, sync=sync)
 
 
 def check_exercise_1(values):
-    ref = {}
     for name, kw in (("no prior", dict(prior_deg=0)), ("no robust weight", dict(sigma_deg=0))):
-        R = synchronise_rotations(M, batch["mask"], **kw)
-        t = sync["t_single"] + sync["R_single"][..., :, 2] - R[..., :, 2]
-        t[:, 0] = 0
-        ref[name] = np.mean(
-            [camera_metrics(R[b], t[b], batch["R"][b], batch["t"][b])["rra@15"] for b in range(16)]
-        )
-    for k in ref:
-        assert math.isclose(float(values[k]), ref[k], abs_tol=1e-6), (k, values[k], ref[k])
-    print(f"exercise 1: correct ({ {k: round(100 * v, 1) for k, v in ref.items()} } %)")
+        # the package's whole procedure, from the same reference passes (same generator seed)
+        with torch.no_grad():
+            s = synchronised_poses(
+                model,
+                batch["images"],
+                batch["K"],
+                batch["mask"],
+                torch.Generator().manual_seed(3),
+                **kw,
+            )
+        # RRA@15 from the pairs' errors, sequence by sequence
+        per_sequence = [
+            float(
+                (pair_errors_by_angle(s["R"][b].double(), batch["R"][b].double())[1] < 15)
+                .double()
+                .mean()
+            )
+            for b in range(16)
+        ]
+        assert math.isclose(float(values[name]), float(np.mean(per_sequence)), abs_tol=1e-6), name
+    print("exercise 1: correct")
 
 
 if ablation is None:
@@ -437,21 +525,42 @@ else:
 
 # %% [markdown]
 # **2.** The gain should grow with the number of views. Score `one_pass_and_synchronised` at
-# C = 3 and C = 9 on 16 new whole-orbit sequences each (`heldout_metrics` with `sequences=2`,
-# `seed=11`; its keys `"sync_rra@15/C=3"`, ...) and store in `gain_by_C` the synchronised RRA@15
-# minus the one-pass RRA@15, `{3: ..., 9: ...}`.
+# C = 3 and C = 9 on 8 new whole-orbit sequences each, one per test category
+# (`heldout_metrics` with `sequences=1`, `seed=11`; its keys `"sync_rra@15/C=3"`, ...) and
+# store in `gain_by_C` the synchronised RRA@15 minus the one-pass RRA@15, `{3: ..., 9: ...}`.
+# Does it grow? (Eight sequences are few: run it with `sequences=4` too, if you have the
+# minutes.)
 
 # %%
 gain_by_C = None  # your result here
+gain_by_C = reference_solution(
+    "07",
+    "gain_by_C",
+    gain_by_C,
+    heldout_metrics=heldout_metrics,
+    pose_sets=one_pass_and_synchronised,
+    image_size=cfg.image_size,
+)
 
 
 def check_exercise_2(values):
-    r = heldout_metrics(
-        one_pass_and_synchronised, views=(3, 9), sequences=2, image_size=cfg.image_size, seed=11
-    )
     for C in (3, 9):
-        g = r[f"sync_rra@15/C={C}"] - r[f"one_rra@15/C={C}"]
-        assert math.isclose(float(values[C]), g, abs_tol=1e-6), (C, values[C], g)
+        # the same sequences and random points as heldout_metrics, scored by hand: per
+        # sequence, then per category, then over categories
+        b, categories, _ = test_batch(C, sequences=1, seed=11)
+        generator, scores = torch.Generator().manual_seed(1234 + C), {"one": [], "sync": []}
+        for start in range(0, len(categories), 8):  # heldout_metrics' batches of 8 sequences
+            part = {k: v[start : start + 8] for k, v in b.items()}
+            with torch.no_grad():
+                sets = one_pass_and_synchronised(part, generator)
+            for name, (R, t) in sets.items():
+                for i in range(len(R)):
+                    m = camera_metrics(
+                        R[i].double(), t[i].double(), part["R"][i].double(), part["t"][i].double()
+                    )
+                    scores[name].append({"category": categories[start + i], **m})
+        mean = {k: aggregate_metrics(v)["mean"]["rra@15"] for k, v in scores.items()}
+        assert math.isclose(float(values[C]), mean["sync"] - mean["one"], abs_tol=1e-6), C
     print("exercise 2: correct")
 
 
