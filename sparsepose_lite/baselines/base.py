@@ -190,7 +190,8 @@ _REGISTRY: dict[str, MethodInfo] = {}
 
 # Built-in names -> the module that registers them when imported. Importing is deferred to
 # first use so that asking for "identity" never imports cv2, pycolmap or the model. The model
-# code registers "sparsepose", "init" and "sparsepose-sync" in the module named here.
+# code registers "sparsepose", "init", "sparsepose-sync", "search" and "sparsepose-search" in the
+# module named here.
 LAZY_METHODS: dict[str, str] = {
     "identity": "sparsepose_lite.baselines.floors",
     "random": "sparsepose_lite.baselines.floors",
@@ -199,6 +200,8 @@ LAZY_METHODS: dict[str, str] = {
     "sparsepose": "sparsepose_lite.baselines.learned",
     "init": "sparsepose_lite.baselines.learned",
     "sparsepose-sync": "sparsepose_lite.baselines.learned",
+    "search": "sparsepose_lite.baselines.learned",
+    "sparsepose-search": "sparsepose_lite.baselines.learned",
 }
 
 

@@ -151,3 +151,23 @@ def crop_nearest(depth: torch.Tensor, box: torch.Tensor, size: int) -> torch.Ten
     valid = (ys[:, None] >= 0) & (ys[:, None] < H) & (xs[None] >= 0) & (xs[None] < W)
     out = depth[..., ys.clamp(0, H - 1)[:, None], xs.clamp(0, W - 1)[None]]
     return torch.where(valid, out, torch.zeros_like(out))
+
+
+def whole_frames(
+    images: torch.Tensor, masks: torch.Tensor, K: torch.Tensor, R: torch.Tensor, t: torch.Tensor
+) -> dict[str, torch.Tensor]:
+    """The sample entries of :func:`assemble_views` for uncropped frames ``(C, 3, H, W)``: the
+    frames themselves, their K, the boxes of the whole frames and the canonical poses."""
+    C, _, H, W = images.shape
+    R64, t64 = torch.as_tensor(R, dtype=torch.float64), torch.as_tensor(t, dtype=torch.float64)
+    Rc, tc = canonicalize(R64, t64, degenerate="fallback")
+    return {
+        "images": images.float().clamp(0, 1),
+        "masks": masks.float(),
+        "K": torch.as_tensor(K, dtype=torch.float32),
+        "R": R64.float(),
+        "t": t64.float(),
+        "R_canonical": Rc.float(),
+        "t_canonical": tc.float(),
+        "boxes": torch.tensor([0.0, 0.0, float(W), float(H)]).expand(C, 4).clone(),
+    }

@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from . import co3d
-from .crops import assemble_views, crop_nearest
+from .crops import assemble_views, crop_nearest, whole_frames
 from .crops import crop_resize as crop_resize  # re-exported: importable from here as before
 from .crops import square_box as square_box
 from .windows import check_frame_window
@@ -303,6 +303,9 @@ class OnTheFlyDataset(_Sampler, torch.utils.data.Dataset):
         n_frames: frames of each orbit the views are drawn from.
         render_size: side of the rendered frames (default ``image_size``).
         background: passed to :func:`sparsepose_lite.world.make_sequence`.
+        full_frames: the rendered frames themselves (``render_size``), not crops around the
+            object: what the ground yaw search reads (:mod:`sparsepose_lite.search`). The same
+            index gives the same sequence and frames either way.
         Other arguments as in :class:`CO3DDataset`.
     """
 
@@ -323,6 +326,7 @@ class OnTheFlyDataset(_Sampler, torch.utils.data.Dataset):
         frame_window: int | Sequence[int | None] | None = None,
         background: str = "world",
         mask_threshold: float = 0.4,
+        full_frames: bool = False,
     ) -> None:
         world = _world()
         self._init_sampling(num_views, mode, protocol, seed, frame_window, crop_jitter)
@@ -345,6 +349,7 @@ class OnTheFlyDataset(_Sampler, torch.utils.data.Dataset):
         self.margin = float(margin)
         self.mask_threshold = float(mask_threshold)
         self.background = background
+        self.full_frames = bool(full_frames)
 
     def __len__(self) -> int:
         return self.length
@@ -372,19 +377,24 @@ class OnTheFlyDataset(_Sampler, torch.utils.data.Dataset):
         with torch.no_grad():
             r = seq.render(idx.tolist())
         ix = torch.as_tensor(idx)
-        sample = assemble_views(
-            r["rgb"].float(),
-            r["mask"].float(),
-            seq.orbit.K[ix],
-            seq.orbit.R[ix],
-            seq.orbit.t[ix],
-            self.image_size,
-            self.margin,
-            self.mask_threshold,
-            jitter=self.crop_jitter,
-            rng=rng,
-            names=[f"{cat} seed {wseed} frame {i}" for i in idx.tolist()],
-        )
+        if self.full_frames:
+            sample = whole_frames(
+                r["rgb"], r["mask"], seq.orbit.K[ix], seq.orbit.R[ix], seq.orbit.t[ix]
+            )
+        else:
+            sample = assemble_views(
+                r["rgb"].float(),
+                r["mask"].float(),
+                seq.orbit.K[ix],
+                seq.orbit.R[ix],
+                seq.orbit.t[ix],
+                self.image_size,
+                self.margin,
+                self.mask_threshold,
+                jitter=self.crop_jitter,
+                rng=rng,
+                names=[f"{cat} seed {wseed} frame {i}" for i in idx.tolist()],
+            )
         sample.update(
             category=cat,
             sequence_name=f"{cat}_w{wseed}",

@@ -16,13 +16,15 @@ def heldout_dataset(
     split: str = "test",
     frame_window: int | None = None,
     seed: int | None = None,
+    full_frames: bool = False,
 ):
     """``sequences`` sequences per category of ``split``, C views each, rendered on the fly
     with a fixed seed (``10_000 + C`` unless given).
 
     Views span the whole orbit (RelPose's uniform protocol; ``frame_window=None``), or, with
     a ``frame_window`` of w frames, are a fixed-seed random subset of w consecutive orbit
-    frames.
+    frames. ``full_frames``: the whole rendered frames instead of crops (same sequences and
+    views).
 
     Returns:
         an :class:`~sparsepose_lite.data.dataset.OnTheFlyDataset` in ``"eval"`` mode, its
@@ -42,4 +44,5 @@ def heldout_dataset(
         seed=10_000 + C if seed is None else seed,
         frame_window=frame_window,
         protocol="uniform" if frame_window is None else "random",
+        full_frames=full_frames,
     )

@@ -54,6 +54,33 @@ def model_pose_sets(
     return pose_sets
 
 
+def search_pose_sets(model, refine: bool | None = None) -> PoseSets:
+    """The pose sets of a model's ground yaw search, from full frames
+    (``heldout_metrics(..., full_frames=True)``): ``""`` (refined from the search's poses, when
+    the model has a refiner and ``refine`` is not False) and ``"init"`` (the search's poses;
+    :func:`sparsepose_lite.model.searched_poses.search_poses`)."""
+
+    def pose_sets(batch: dict[str, Any], generator) -> dict[str, tuple[Any, Any]]:
+        import torch
+
+        from ..model.searched_poses import search_poses
+
+        B, C = batch["mask"].shape
+        use_refiner = model.refiner is not None and refine is not False
+        R = {k: torch.eye(3).repeat(B, C, 1, 1) for k in ("", "init")}
+        t = {k: torch.zeros(B, C, 3) for k in ("", "init")}
+        seed = int(torch.randint(2**31 - 1, (1,), generator=generator))
+        for b in range(B):
+            n = int(batch["mask"][b].sum())
+            out = search_poses(model, batch["images"][b, :n], batch["K"][b, :n],
+                               refine=use_refiner, seed=seed)  # fmt: skip
+            R[""][b, :n], t[""][b, :n] = out["R"], out["t"]
+            R["init"][b, :n], t["init"][b, :n] = out["R_steps"][0], out["t_steps"][0]
+        return {k: (R[k], t[k]) for k in R}
+
+    return pose_sets
+
+
 def _sequence_metrics(
     pose_sets: PoseSets, ds, device, generator, batch_size: int
 ) -> dict[str, list[dict[str, Any]]]:
@@ -94,6 +121,7 @@ def heldout_metrics(
     seed: int | None = None,
     batch_size: int = 8,
     start: tuple[float, float] | None = None,
+    full_frames: bool = False,
 ) -> dict[str, float]:
     """Scores of ``predict`` on the held-out sequences (module docstring).
 
@@ -114,6 +142,8 @@ def heldout_metrics(
             heldout.heldout_dataset`).
         batch_size: sequences per forward pass.
         start: for a model, refine from perturbed true poses (:func:`model_pose_sets`).
+        full_frames: the sequences' whole frames at ``image_size`` instead of crops (for
+            :func:`search_pose_sets`).
 
     Returns:
         ``{f"{prefix}{metric}/C={C}": value, ..., f"{prefix}{metric}": mean over C}``, where
@@ -137,7 +167,9 @@ def heldout_metrics(
     per_c: dict[str, list[float]] = {}
     try:
         for C in views:
-            ds = heldout_dataset(C, sequences, int(image_size), n_frames, split, frame_window, seed)
+            ds = heldout_dataset(
+                C, sequences, int(image_size), n_frames, split, frame_window, seed, full_frames
+            )
             gen = torch.Generator(device="cpu").manual_seed(1234 + C)
             for name, recs in _sequence_metrics(pose_sets, ds, device, gen, batch_size).items():
                 mean = aggregate_metrics(recs)["mean"]

@@ -232,11 +232,15 @@ def predict_poses(
     return_steps: bool = False,
     seed: int = 0,
     synchronise: bool = False,
+    search: bool = False,
 ) -> dict[str, torch.Tensor]:
     """Camera poses of C images of one object, in the canonical frame (image 0 = reference).
 
     Each image is resized to the model's ``image_size`` (square; the aspect ratio changes
     and K is adjusted exactly, see :func:`~sparsepose_lite.cameras.crop_resize_intrinsics`).
+    With ``search`` the images are *full frames* instead (the object and the ground around it),
+    of one size: the ground yaw search finds the poses and the refiner starts from them
+    (:func:`sparsepose_lite.model.searched_poses.search_poses`, a departure from the paper).
 
     Args:
         model: a :class:`SparsePose` (e.g. from :func:`load_model`).
@@ -253,6 +257,8 @@ def predict_poses(
         synchronise: run the model once per reference image and synchronise the rotations
             (:mod:`sparsepose_lite.model.synchronise`; a departure from the paper, C times the
             cost, more accurate on wide baselines).
+        search: poses from the model's ground yaw search, refined (the model needs a search
+            stage, ``cfg.search``; ``synchronise`` does not apply).
 
     Returns:
         dict with ``R (C, 3, 3)`` and ``t (C, 3)`` (OpenCV world-to-camera, float32, CPU);
@@ -274,21 +280,11 @@ def predict_poses(
     if n > model.cfg.max_views:
         raise ValueError(f"got {n} images; this model takes at most {model.cfg.max_views}")
     K = _check_intrinsics(K, n)
-    S = model.cfg.image_size
+    loaded = [_as_image(img, i) for i, img in enumerate(images)]
+    if search:
+        return _searched(model, loaded, K, seed, return_steps)
     device = next(model.parameters()).device
-    imgs, Ks = [], []
-    for i, img in enumerate(images):
-        x = _as_image(img, i)
-        H, W = x.shape[-2:]
-        if (H, W) != (S, S):
-            x = F.interpolate(
-                x[None], size=(S, S), mode="bilinear", align_corners=False, antialias=True
-            )[0]
-        box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
-        Ks.append(crop_resize_intrinsics(K[i], box, (S, S)))
-        imgs.append(x.clamp(0.0, 1.0))
-    batch_images = torch.stack(imgs)[None].to(device)
-    batch_K = torch.stack(Ks)[None].to(device=device, dtype=torch.float32)
+    batch_images, batch_K = _model_inputs(loaded, K, model.cfg.image_size, device)
     mask = torch.ones(1, n, dtype=torch.bool, device=device)
     gen = torch.Generator(device=device).manual_seed(seed)
     was_training = model.training
@@ -307,3 +303,39 @@ def predict_poses(
         result["R_steps"] = out["R_steps"][:, 0].float().cpu()
         result["t_steps"] = out["t_steps"][:, 0].float().cpu()
     return result
+
+
+def _searched(model: SparsePose, frames: list, K: torch.Tensor, seed: int, return_steps: bool):
+    """``predict_poses(..., search=True)``: full frames of one size through the search."""
+    from .searched_poses import search_poses
+
+    sizes = {tuple(x.shape[-2:]) for x in frames}
+    if len(sizes) != 1:
+        raise ValueError(f"search: the full frames must have one size, got {sorted(sizes)}")
+    out = search_poses(
+        model, torch.stack(frames).clamp(0, 1), K, refine=model.refiner is not None, seed=seed
+    )
+    result = {"R": out["R"], "t": out["t"]}
+    if return_steps:
+        result.update(R_steps=out["R_steps"], t_steps=out["t_steps"])
+    return result
+
+
+def _model_inputs(
+    frames: list, K: torch.Tensor, S: int, device
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Images resized to ``S x S`` as a ``(1, C, 3, S, S)`` batch, and their ``(1, C, 3, 3)`` K."""
+    imgs, Ks = [], []
+    for i, x in enumerate(frames):
+        H, W = x.shape[-2:]
+        if (H, W) != (S, S):
+            x = F.interpolate(
+                x[None], size=(S, S), mode="bilinear", align_corners=False, antialias=True
+            )[0]
+        box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
+        Ks.append(crop_resize_intrinsics(K[i], box, (S, S)))
+        imgs.append(x.clamp(0.0, 1.0))
+    return (
+        torch.stack(imgs)[None].to(device),
+        torch.stack(Ks)[None].to(device=device, dtype=torch.float32),
+    )

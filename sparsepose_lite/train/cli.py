@@ -15,6 +15,13 @@ from .loop import train
 
 
 def configure_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--stage",
+        default="pose",
+        choices=("pose", "view-head"),
+        help="pose: the SparsePose model (default); view-head: the ground yaw search's view head "
+        "on top of --init-from (then --set sets search fields, e.g. --set gravity=prior)",
+    )
     _add_data_arguments(p)
     p.add_argument(
         "--preset",
@@ -54,6 +61,16 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         "(default synthetic, what generate writes)",
     )
     p.add_argument(
+        "--max-minutes",
+        type=float,
+        help="stop after this many minutes with a checkpoint (continue with --resume)",
+    )
+    _add_model_arguments(p)
+    p.add_argument("--no-progress", action="store_true")
+
+
+def _add_model_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
         "--encoder",
         metavar="PATH",
         help="start from this pretrained encoder file (sparsepose-lite pretrain-encoder), frozen",
@@ -71,11 +88,6 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         "(the others are frozen)",
     )
     p.add_argument(
-        "--max-minutes",
-        type=float,
-        help="stop after this many minutes with a checkpoint (continue with --resume)",
-    )
-    p.add_argument(
         "--set",
         action="append",
         default=[],
@@ -88,7 +100,6 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         help="where the refiner starts: the initializer's estimate (init, the paper) or the true "
         "poses turned by |N(0, DEG)| degrees and moved by N(0, T) (default 15:0.05)",
     )
-    p.add_argument("--no-progress", action="store_true")
 
 
 def _add_data_arguments(p: argparse.ArgumentParser) -> None:
@@ -201,6 +212,8 @@ def main(args: argparse.Namespace) -> int:
     from .._checks import writable_folder
 
     writable_folder(args.out)
+    if args.stage == "view-head":
+        return _main_view_head(args)
     cfg = config_from_args(args)
     if args.resume and (Path(args.out) / "config.json").exists():
         cfg = RunConfig.from_dict(json.loads((Path(args.out) / "config.json").read_text()))
@@ -217,4 +230,41 @@ def main(args: argparse.Namespace) -> int:
     if ev:
         msg += f"; held-out RRA@15 {100 * ev['rra@15']:.1f}%, CC@0.2 {100 * ev['cc@0.2']:.1f}%"
     print(msg + f"; run folder {args.out}")
+    return 0
+
+
+def _main_view_head(args: argparse.Namespace) -> int:
+    """``train --stage view-head``: :func:`sparsepose_lite.train.view_head.train_view_head`."""
+    from .view_head import ViewHeadConfig, train_view_head
+
+    if not args.init_from:
+        raise ValueError("--stage view-head needs --init-from MODEL (e.g. the shipped checkpoint)")
+    if not Path(args.init_from).is_file():
+        raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
+    saved = Path(args.out) / "config.json"
+    if args.resume and saved.exists():
+        cfg = ViewHeadConfig(**json.loads(saved.read_text()))
+    else:
+        search = {}
+        for item in args.set:
+            k, sep, v = item.partition("=")
+            if not sep:
+                raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
+            search[k.strip()] = _parse_value(v)
+        kw = {
+            "steps": args.steps,
+            "batch_sequences": args.batch_size,
+            "lr": args.lr,
+            "seed": args.seed,
+        }
+        cfg = ViewHeadConfig(search=search, **{k: v for k, v in kw.items() if v is not None})
+    result = train_view_head(
+        cfg, args.init_from, args.out, resume=args.resume, max_minutes=args.max_minutes,
+        progress=not args.no_progress,
+    )  # fmt: skip
+    ev = ", ".join(f"{k} {v:.3g}" for k, v in result["last_eval"].items())
+    minutes = result["train_seconds"] / 60
+    print(
+        f"trained {result['step']} steps in {minutes:.1f} min; held-out {ev}; run folder {args.out}"
+    )
     return 0

@@ -1,0 +1,99 @@
+"""Poses from the ground yaw search, refined by SparsePose's refiner: ``search_poses``.
+
+The search (:mod:`sparsepose_lite.search`) reads *full frames* and returns poses in a world
+frame on the ground; the refiner reads object-centred crops in the canonical frame. So:
+
+1. the frames are resized to the search's square side (K follows exactly) and searched;
+2. each frame is cropped around the object as training crops are
+   (:func:`sparsepose_lite.data.crops.assemble_views`: the square box of the object's mask with a
+   10 % margin), here with the mask the search's view head predicts, and the searched poses are
+   put in the canonical frame of those crops' cameras;
+3. the refiner starts from those poses (``SparsePose.forward(..., start=...)``) and runs its T
+   steps.
+
+This path is a **departure from the paper**, whose refiner starts from the regressed initial
+estimate (``predict_poses`` without ``search``).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+from ..cameras import crop_resize_intrinsics
+from ..data.crops import assemble_views
+
+__all__ = ["search_poses"]
+
+
+def _resized(frames: torch.Tensor, K: torch.Tensor, size: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Frames ``(C, 3, H, W)`` resized to ``size x size`` and their intrinsics."""
+    H, W = frames.shape[-2:]
+    if (H, W) != (size, size):
+        frames = F.interpolate(
+            frames, size=(size, size), mode="bilinear", align_corners=False, antialias=True
+        )
+    box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64).expand(len(K), 4)
+    return frames.clamp(0, 1), crop_resize_intrinsics(K.double(), box, (size, size))
+
+
+@torch.no_grad()
+def search_poses(
+    model, frames: torch.Tensor, K: torch.Tensor, refine: bool = True, seed: int = 0
+) -> dict[str, torch.Tensor]:
+    """Poses of C full frames by the search, refined (module docstring).
+
+    Args:
+        model: a :class:`~sparsepose_lite.model.SparsePose` with a search stage
+            (``cfg.search`` set).
+        frames: ``(C, 3, H, W)`` full frames, float RGB in [0, 1].
+        K: ``(C, 3, 3)`` their pixel intrinsics.
+        refine: run the refiner from the searched poses (the model must have one).
+        seed: seed of the refiner's sample points.
+
+    Returns:
+        ``R (C, 3, 3)``, ``t (C, 3)`` (canonical frame of the crops' cameras; float32) and
+        ``R_steps``, ``t_steps`` (``(T+1, C, ...)``: step 0 is the search), ``boxes (C, 4)``
+        (the crops, in ``frames`` pixels).
+    """
+    if model.search is None:
+        raise ValueError("this model has no search stage (its config's search is None)")
+    if refine and model.refiner is None:
+        raise ValueError("refine=True needs a model with a refiner (init_only is set)")
+    device = next(model.parameters()).device
+    was_training = model.training
+    model.eval()
+    try:
+        small, K_small = _resized(frames.float(), K, model.search.cfg.image_size)
+        found = model.search(small.to(device), K_small.to(device))
+        masks = F.interpolate(
+            found["object_prob"].float().cpu(), size=frames.shape[-2:], mode="bilinear"
+        )
+        crops = assemble_views(
+            frames.float(),
+            masks,
+            K.double(),
+            found["R"].cpu(),
+            found["t"].cpu(),
+            model.cfg.image_size,
+        )
+        R0, t0 = crops["R_canonical"][None].to(device), crops["t_canonical"][None].to(device)
+        if not refine:
+            R_steps, t_steps = R0[None], t0[None]
+        else:
+            mask = torch.ones(1, len(frames), dtype=torch.bool, device=device)
+            gen = torch.Generator(device=device).manual_seed(seed)
+            out = model(
+                crops["images"][None].to(device), crops["K"][None].to(device), mask,
+                generator=gen, start=(R0, t0),
+            )  # fmt: skip
+            R_steps, t_steps = out["R_steps"], out["t_steps"]
+    finally:
+        model.train(was_training)
+    return {
+        "R": R_steps[-1, 0].float().cpu(),
+        "t": t_steps[-1, 0].float().cpu(),
+        "R_steps": R_steps[:, 0].float().cpu(),
+        "t_steps": t_steps[:, 0].float().cpu(),
+        "boxes": crops["boxes"],
+    }
