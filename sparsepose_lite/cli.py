@@ -46,6 +46,11 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         "sparsepose_lite.figures",
         "every figure of the paper (PNG + PDF) from an evaluate folder",
     ),
+    "predict": (
+        "sparsepose_lite.predict",
+        "camera poses for your own photos of one object: cameras.json, COLMAP, nerfstudio, a "
+        "picture",
+    ),
     "reproduce": (
         "sparsepose_lite.reproduce",
         "generate, evaluate, plot and report in one command (--quick: 10 CPU minutes)",

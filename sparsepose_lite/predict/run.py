@@ -1,0 +1,233 @@
+"""Poses for a folder of photos: :func:`predict_folder` and the records it returns.
+
+>>> import tempfile, pathlib
+>>> import numpy as np
+>>> from PIL import Image
+>>> folder = pathlib.Path(tempfile.mkdtemp())
+>>> for n in range(3):
+...     Image.fromarray(np.full((48, 64, 3), 40 * n, np.uint8)).save(folder / f"{n}.png")
+>>> poses = predict_folder(folder, "identity", fov=90.0)  # the floor: one pose for all
+>>> [c.file.name for c in poses.cameras], tuple(poses.R.shape), round(poses.K[0, 0, 0].item(), 9)
+(['0.png', '1.png', '2.png'], (3, 3, 3), 32.0)
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from .._checks import writable_folder
+from ..baselines import PoseProblem, get_method, method_info
+from ..evaluation.run import resolve_checkpoint
+from . import DEFAULT_METHOD
+from .intrinsics import photo_intrinsics, read_intrinsics_file
+from .photos import MAX_PHOTOS, MAX_SIDE, Photo, find_mask, list_photos, read_mask, read_photo
+from .views import method_views
+
+__all__ = ["PhotoCamera", "PredictedPoses", "predict_folder", "THUMBNAIL_SIDE"]
+
+#: The longer side of the thumbnails kept for ``cameras.png``, in pixels.
+THUMBNAIL_SIDE = 48
+
+
+@dataclass(frozen=True)
+class PhotoCamera:
+    """One photo's camera.
+
+    Attributes:
+        file: the photo.
+        size: ``(H, W)`` of the photo as stored.
+        K: ``(3, 3)`` float64 pixel intrinsics of the photo as stored (OpenCV's grid).
+        R: ``(3, 3)`` float64 world-to-camera rotation (OpenCV: ``x_cam = R @ x_world + t``).
+        t: ``(3,)`` float64 translation.
+        registered: ``False`` when the method could not place this camera (``R``, ``t`` then
+            hold ``I`` and ``0`` and mean nothing).
+        intrinsics_from: where ``K`` came from (``"--fov 50"``, ``"EXIF ..."``).
+    """
+
+    file: Path
+    size: tuple[int, int]
+    K: torch.Tensor
+    R: torch.Tensor
+    t: torch.Tensor
+    registered: bool = True
+    intrinsics_from: str = ""
+
+
+@dataclass
+class PredictedPoses:
+    """The poses of C photos of one object, in one world frame of the method's choosing (the
+    learned methods: the canonical frame, photo 0 at ``R = I, t = 0``; ``docs/conventions.md``,
+    "Canonical frame").
+
+    Attributes:
+        cameras: one :class:`PhotoCamera` per photo, in the order given.
+        method: the registry name of the method.
+        guesses: one line per guess made (no masks, ...).
+        notes: one line per other thing done to the input (downscaled, padded, ...).
+        checkpoint: ``{"path", "sha256", "shipped"}`` of a learned method's weights, or None.
+        seconds: the method's wall-clock time.
+        info: the method's diagnostics.
+        thumbnails: one small ``(h, w, 3)`` uint8 image per photo, for ``cameras.png``.
+    """
+
+    cameras: list[PhotoCamera]
+    method: str
+    guesses: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    checkpoint: dict[str, Any] | None = None
+    seconds: float = 0.0
+    info: dict[str, Any] = field(default_factory=dict)
+    thumbnails: list[np.ndarray] = field(default_factory=list, repr=False)
+
+    @property
+    def K(self) -> torch.Tensor:
+        """``(C, 3, 3)``."""
+        return torch.stack([c.K for c in self.cameras])
+
+    @property
+    def R(self) -> torch.Tensor:
+        """``(C, 3, 3)``."""
+        return torch.stack([c.R for c in self.cameras])
+
+    @property
+    def t(self) -> torch.Tensor:
+        """``(C, 3)``."""
+        return torch.stack([c.t for c in self.cameras])
+
+    @property
+    def registered(self) -> torch.Tensor:
+        """``(C,)`` bool."""
+        return torch.tensor([c.registered for c in self.cameras], dtype=torch.bool)
+
+
+def _thumbnail(photo: Photo) -> np.ndarray:
+    from PIL import Image
+
+    im = Image.fromarray(photo.pixels)
+    im.thumbnail((THUMBNAIL_SIDE, THUMBNAIL_SIDE), Image.Resampling.BILINEAR)
+    return np.asarray(im)
+
+
+def _read_inputs(images, masks, max_side: int) -> tuple[list[Photo], list[np.ndarray] | None]:
+    files = list_photos(images)
+    if len(files) < 2:
+        raise ValueError(
+            f"got {len(files)} photo{'s' * (len(files) != 1)}; poses need at least 2 photos of "
+            "the object"
+        )
+    if len(files) > MAX_PHOTOS:
+        raise ValueError(f"got {len(files)} photos; give at most {MAX_PHOTOS} of one object")
+    photos = [read_photo(f, max_side) for f in files]
+    mask_arrays = None
+    if masks is not None:
+        mask_arrays = [read_mask(find_mask(masks, p), p) for p in photos]
+    return photos, mask_arrays
+
+
+def _input_notes(photos: Sequence[Photo], max_side: int) -> list[str]:
+    notes = []
+    big = [p for p in photos if p.factor > 1]
+    if big:
+        notes.append(
+            f"{len(big)} photo(s) longer than {max_side} px downscaled before anything else "
+            f"({big[0].name} by {big[0].factor}); K follows exactly"
+        )
+    if len({p.size for p in photos}) > 1:
+        notes.append("photos of different sizes: each has its own K")
+    turned = [p.name for p in photos if p.orientation != 1]
+    if turned:
+        notes.append(
+            f"EXIF orientation not applied ({', '.join(turned[:3])}): the poses and K are for the "
+            "pixels as stored, as COLMAP and nerfstudio read them"
+        )
+    return notes
+
+
+def predict_folder(
+    images: str | os.PathLike | Sequence[str | os.PathLike],
+    method: str = DEFAULT_METHOD,
+    *,
+    fov: float | None = None,
+    focal_px: float | None = None,
+    intrinsics: str | os.PathLike | None = None,
+    masks: str | os.PathLike | None = None,
+    checkpoint: str | os.PathLike | None = None,
+    out: str | os.PathLike | None = None,
+    seed: int = 0,
+    max_side: int = MAX_SIDE,
+) -> PredictedPoses:
+    """The camera poses of 2 to 16 photos of one object, by any registered method.
+
+    Args:
+        images: a folder (its ``.jpg``, ``.jpeg`` and ``.png`` files, sorted by name), a photo
+            file, or a list of folders and files (in that order). Photo 0 is the reference of
+            the learned methods.
+        method: a registry name (:func:`sparsepose_lite.baselines.available_methods`).
+        fov: the horizontal field of view of every photo, in degrees.
+        focal_px: the focal length of every photo, in pixels of the photo as stored.
+        intrinsics: a JSON file of ``K`` (:mod:`~.intrinsics`). Without ``fov``, ``focal_px``
+            or ``intrinsics``, each photo's EXIF gives its focal length.
+        masks: a folder with one mask per photo (same stem, the photo's size; white or opaque
+            where the object is), for the crops of the learned methods.
+        checkpoint: weights of a learned method (default: the shipped checkpoint).
+        out: if given, the folder to write the exports to (:func:`~.exports.write_exports`).
+        seed: the seed of the method's randomness.
+        max_side: photos with a longer side past this are downscaled first.
+
+    Returns:
+        the :class:`PredictedPoses`. Each guess and note is also given as a warning.
+
+    Raises:
+        ValueError: bad input (fewer than 2 or more than 16 photos, an unreadable file, no way
+            to know a focal length, an unknown or unavailable method, ...), one line each.
+        FileNotFoundError: a missing photo, mask folder, mask or checkpoint.
+    """
+    if out is not None:
+        writable_folder(out)
+    info = method_info(method)  # unknown or unavailable: before any reading
+    ckpt = resolve_checkpoint([method], checkpoint)
+    photos, mask_arrays = _read_inputs(images, masks, max_side)
+    table = None if intrinsics is None else read_intrinsics_file(intrinsics)
+    found = [
+        photo_intrinsics(p.size, p.exif, p.name, fov, focal_px, table, str(intrinsics))
+        for p in photos
+    ]
+    Ks, sources = [K for K, _ in found], [source for _, source in found]
+    pose_method = get_method(method, checkpoint=ckpt["path"] if ckpt else None)
+    views = method_views(pose_method, photos, Ks, mask_arrays)
+    notes = _input_notes(photos, max_side) + views.notes
+    if checkpoint is not None and not info.needs_checkpoint:
+        notes.append(f"--checkpoint is not used by the method {method}")
+    problem = PoseProblem(views.images, views.K, seed=seed, name=str(photos[0].path.parent))
+    result = pose_method(problem)
+    cameras = [
+        PhotoCamera(p.path, p.size, K, R, t, bool(placed), source)
+        for p, K, R, t, placed, source in zip(
+            photos, Ks, result.R, result.t, result.registered, sources, strict=True
+        )
+    ]
+    poses = PredictedPoses(
+        cameras,
+        method,
+        guesses=views.guesses,
+        notes=notes,
+        checkpoint=ckpt,
+        seconds=result.seconds,
+        info=dict(result.info),
+        thumbnails=[_thumbnail(p) for p in photos],
+    )
+    for line in poses.guesses + poses.notes:
+        warnings.warn(line, stacklevel=2)
+    if out is not None:
+        from .exports import write_exports
+
+        write_exports(poses, out)
+    return poses

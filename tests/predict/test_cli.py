@@ -1,0 +1,173 @@
+"""``sparsepose-lite predict`` as a new user runs it, and every bad input: one line, exit 2,
+nothing written."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from sparsepose_lite.cli import main
+from sparsepose_lite.predict import DEFAULT_METHOD
+from sparsepose_lite.predict.exports import EXPORTS
+
+from .conftest import write_photo
+
+
+def run(capsys, *args):
+    code = main(["predict", *map(str, args)])
+    out, err = capsys.readouterr()
+    return code, out, err.strip().splitlines()
+
+
+def test_a_folder_of_plain_photos_gives_every_export(robot_folder, tmp_path, capsys):
+    code, out, err = run(capsys, robot_folder, "--fov", 50, "--out", tmp_path / "out")
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(EXPORTS)
+    assert out.startswith(f"{DEFAULT_METHOD} (shipped checkpoint): 5 of 5 photos placed")
+    assert "frame000009.jpg" in out and "wrote" in out
+    # the one guess, said in one line and recorded
+    assert err == [
+        "sparsepose-lite predict: warning: no --masks: each photo is cropped to its centred "
+        "square, on the guess that the object fills the middle of every photo (give --masks DIR "
+        "for crops around the object)"
+    ]
+    cams = json.loads((tmp_path / "out" / "cameras.json").read_text())
+    assert cams["method"] == DEFAULT_METHOD and len(cams["guesses"]) == 1
+    assert cams["checkpoint"]["shipped"] is True
+
+
+@pytest.mark.parametrize("method", ["opencv", "colmap"])
+def test_a_classical_method_runs_on_full_frames(robot_folder, tmp_path, capsys, method):
+    pytest.importorskip({"opencv": "cv2", "colmap": "pycolmap"}[method])
+    code, out, err = run(
+        capsys, robot_folder, "--method", method, "--fov", 50, "--out", tmp_path / "out"
+    )
+    assert code == 0, err
+    assert out.startswith(f"{method}: ") and err == []  # no crop, no guess
+    cams = json.loads((tmp_path / "out" / "cameras.json").read_text())
+    assert cams["method"] == method and cams["checkpoint"] is None
+
+
+def test_mixed_sizes_are_allowed_each_with_its_K(tmp_path, capsys):
+    write_photo(tmp_path / "in" / "a.png", size=(48, 64))
+    write_photo(tmp_path / "in" / "b.png", size=(60, 40))
+    code, _, err = run(
+        capsys, tmp_path / "in", "--method", "identity", "--fov", 90, "--out", tmp_path / "out"
+    )
+    assert code == 0 and any("photos of different sizes: each has its own K" in e for e in err)
+    K = [c["K"] for c in json.loads((tmp_path / "out" / "cameras.json").read_text())["cameras"]]
+    assert K[0][0][0] == pytest.approx(32.0) and K[1][0][0] == pytest.approx(20.0)
+    assert (K[0][0][2], K[1][1][2]) == (31.5, 29.5)
+
+
+def test_a_very_large_photo_is_downscaled_first_and_keeps_its_own_K(tmp_path, capsys):
+    write_photo(tmp_path / "in" / "big.jpg", size=(2400, 4100))  # past 2048: by 3
+    write_photo(tmp_path / "in" / "small.jpg", size=(240, 410))
+    code, _, err = run(capsys, tmp_path / "in", "--fov", 60, "--out", tmp_path / "out")
+    assert code == 0
+    note = "downscaled before anything else (big.jpg by 3); K follows exactly"
+    assert any(note in e for e in err)
+    cams = json.loads((tmp_path / "out" / "cameras.json").read_text())["cameras"]
+    assert (cams[0]["width"], cams[0]["height"]) == (4100, 2400)
+    assert cams[0]["K"][0][2] == 2049.5  # the photo as stored, not the downscaled one
+
+
+def corrupt(folder):
+    write_photo(folder / "a.png")
+    (folder / "b.jpg").write_bytes(b"\xff\xd8\xff\xe0 this is no JPEG")
+
+
+def too_few(folder):
+    write_photo(folder / "a.png")
+
+
+def too_many(folder):
+    for i in range(17):
+        write_photo(folder / f"p{i:02d}.png", size=(8, 8))
+
+
+def two_photos(folder):
+    write_photo(folder / "a.png")
+    write_photo(folder / "c.png", seed=1)
+
+
+def no_images(folder):
+    folder.mkdir(parents=True)
+    (folder / "notes.txt").write_text("no photos")
+
+
+@pytest.mark.parametrize(
+    "make, options, message",
+    [
+        (corrupt, ["--fov", "50"], "b.jpg: not a readable image"),
+        (too_few, ["--fov", "50"], "got 1 photo; poses need at least 2"),
+        (too_many, ["--fov", "50"], "got 17 photos; give at most 16"),
+        (no_images, ["--fov", "50"], "no images in this folder"),
+        (two_photos, ["--fov", "50", "--method", "nope"], "unknown method 'nope'"),
+        (two_photos, ["--fov", "0"], "--fov: expected degrees between 0 and 180"),
+        (
+            two_photos,
+            [],
+            "a.png: no focal length in its EXIF, so its intrinsics are unknown; "
+            "give the horizontal field of view, --fov DEG",
+        ),
+        (two_photos, ["--fov", "50", "--masks", "nowhere"], "--masks nowhere: no such folder"),
+        (two_photos, ["--intrinsics", "nowhere.json"], "nowhere.json: file not found"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_leaves_earlier_files_whole(
+    robot_folder, tmp_path, capsys, monkeypatch, make, options, message
+):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    assert run(capsys, robot_folder, "--method", "identity", "--fov", 50, "--out", out)[0] == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    make(tmp_path / "in")
+    code, stdout, err = run(capsys, tmp_path / "in", *options, "--out", out)
+    assert code == 2 and stdout == ""
+    assert len(err) == 1 and err[0].startswith("sparsepose-lite predict: error: ")
+    assert message in err[0] and "Traceback" not in err[0]
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_an_out_that_is_a_file_is_refused_before_any_work(photo_folder, tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    code, _, err = run(capsys, photo_folder, "--fov", 50, "--out", tmp_path / "file")
+    assert code == 2 and "exists and is not a folder" in err[0]
+
+
+def test_masks_make_object_centred_crops_and_no_guess(robot_folder, tmp_path, capsys):
+    from .conftest import ROBOT
+
+    (tmp_path / "masks").mkdir()
+    for p in robot_folder.iterdir():
+        shutil.copy(ROBOT / "masks" / f"{p.stem}.png", tmp_path / "masks")
+    code, _, err = run(
+        capsys,
+        robot_folder,
+        "--fov",
+        50,
+        "--masks",
+        tmp_path / "masks",
+        "--method",
+        "sparsepose",
+        "--out",
+        tmp_path / "out",
+    )
+    assert code == 0 and err == []
+    cams = json.loads((tmp_path / "out" / "cameras.json").read_text())
+    assert cams["guesses"] == [] and all(c["registered"] for c in cams["cameras"])
+
+
+def test_an_exif_orientation_is_noted(tmp_path, capsys):
+    for name in ("a.jpg", "b.jpg"):
+        write_photo(tmp_path / "in" / name, exif={0xA405: 28, 0x0112: 6})
+    code, _, err = run(capsys, tmp_path / "in", "--method", "identity", "--out", tmp_path / "o")
+    assert code == 0 and any("EXIF orientation not applied (a.jpg, b.jpg)" in e for e in err)
+    cams = json.loads((tmp_path / "o" / "cameras.json").read_text())["cameras"]
+    assert cams[0]["intrinsics_from"] == "EXIF FocalLengthIn35mmFilm 28 mm"
+    assert np.isclose(cams[0]["K"][0][0], 28 * 80 / np.hypot(36, 24))
+    with Image.open(tmp_path / "o" / "cameras.png") as im:
+        assert im.format == "PNG"
