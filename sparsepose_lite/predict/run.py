@@ -206,6 +206,8 @@ def predict_folder(
     notes = _input_notes(photos, max_side) + views.notes
     if checkpoint is not None and not info.needs_checkpoint:
         notes.append(f"--checkpoint is not used by the method {method}")
+    if masks is not None and not (pose_method.crop and pose_method.needs_images):
+        notes.append(f"--masks is not used by the method {method}: it reads whole photos")
     problem = PoseProblem(views.images, views.K, seed=seed, name=str(photos[0].path.parent))
     result = pose_method(problem)
     cameras = [

@@ -132,10 +132,16 @@ def test_bad_input_is_one_line_exit_2_and_leaves_earlier_files_whole(
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
-def test_an_out_that_is_a_file_is_refused_before_any_work(photo_folder, tmp_path, capsys):
+@pytest.mark.parametrize(
+    "where, problem", [("file", "exists and is not a folder"), ("file/run", "is a file")]
+)
+def test_an_out_that_cannot_be_a_folder_is_refused_first(
+    photo_folder, tmp_path, capsys, where, problem
+):
     (tmp_path / "file").write_text("x")
-    code, _, err = run(capsys, photo_folder, "--fov", 50, "--out", tmp_path / "file")
-    assert code == 2 and "exists and is not a folder" in err[0]
+    code, out, err = run(capsys, photo_folder, "--fov", 50, "--out", tmp_path / where)
+    assert code == 2 and out == "" and len(err) == 1
+    assert str(tmp_path / where) in err[0] and problem in err[0]
 
 
 def test_masks_make_object_centred_crops_and_no_guess(robot_folder, tmp_path, capsys):

@@ -95,7 +95,12 @@ def test_the_default_method_is_one_named_constant():
     assert method_info(DEFAULT_METHOD).needs_checkpoint  # a learned method
 
 
-def test_a_checkpoint_a_method_does_not_use_is_noted(photo_folder, tmp_path):
+def test_options_a_method_does_not_use_are_noted(photo_folder, tmp_path):
+    (tmp_path / "masks").mkdir()
+    for p in photo_folder.iterdir():
+        shutil.copy(p, tmp_path / "masks")
     with pytest.warns(UserWarning, match="--checkpoint is not used by the method identity"):
-        poses = predict_folder(photo_folder, "identity", fov=60.0, checkpoint="x.pt")
-    assert any("--checkpoint" in n for n in poses.notes)
+        poses = predict_folder(
+            photo_folder, "identity", fov=60.0, checkpoint="x.pt", masks=tmp_path / "masks"
+        )
+    assert [n.split(" is not used")[0] for n in poses.notes] == ["--checkpoint", "--masks"]
