@@ -14,8 +14,11 @@ the notebook's own check runs on the reference solution
 and a wrong check, or a wrong solution, fails the tests. The solutions are kept out of the
 notebooks and out of the package.
 
->>> reference_solution("06", "my_rra", 42)  # no solutions folder set: the student's answer
+>>> saved = os.environ.pop(SOLUTIONS_ENV, None)  # no solutions folder: the student's answer
+>>> reference_solution("06", "my_rra", 42)
 42
+>>> if saved is not None:  # (the test suite's own setting, restored)
+...     os.environ[SOLUTIONS_ENV] = saved
 """
 
 from __future__ import annotations

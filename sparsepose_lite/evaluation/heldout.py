@@ -44,7 +44,8 @@ def model_pose_sets(
         given = None
         if start is not None:
             given = perturb_poses(batch["R"], batch["t"], batch["mask"], *start, generator)
-        out = model(batch["images"], batch["K"], batch["mask"], generator=generator, start=given)
+        kw = {} if given is None else {"start": given}
+        out = model(batch["images"], batch["K"], batch["mask"], generator=generator, **kw)
         sets = {"": (out["R"], out["t"]), "init": (out["R_init"], out["t_init"])}
         if synchronise:
             sync = synchronised_poses(model, batch["images"], batch["K"], batch["mask"], generator)
