@@ -26,27 +26,32 @@
 # 1. How to load the shipped checkpoint, and how it departs from the paper's model.
 # 2. How to predict the poses of C images with known intrinsics.
 # 3. What the prediction looks like in 3D beside the truth, and how it is scored.
-# 4. How to run it on plain image files.
+# 4. How to run it on plain image files, and on a folder of photos with `predict`.
 # 5. Where to go next: the other notebooks and the commands.
 #
 # Everything comes from the installed package and the repository's committed sample
 # (`data/synthetic/sample`); nothing is downloaded.
 
 # %%
+import shutil
 import tempfile
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from IPython.display import Image as IPythonImage
+from IPython.display import display
 from PIL import Image
 
 from sparsepose_lite import viz
 from sparsepose_lite.cameras import camera_centers
 from sparsepose_lite.data import CO3DDataset
+from sparsepose_lite.data.co3d import load_category
 from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.metrics import camera_metrics, pairwise_rotation_errors
 from sparsepose_lite.model import get_preset, load_model, predict_poses, shipped_checkpoint
+from sparsepose_lite.predict import predict_folder
 from sparsepose_lite.rotations import geodesic_angle
 
 torch.set_num_threads(2)
@@ -211,11 +216,52 @@ print(f"{len(photos)} files; rotations within {float(moved.max()):.2f}° of sect
 assert float(moved.max()) < 1.0  # only the 8-bit rounding of the files differs
 
 # %% [markdown]
-# ### A folder of photos, from the command line
+# ### A folder of photos: `predict`
 #
-# > **To be added:** the `predict` command and its Python API (`sparsepose_lite.predict`) on a
-# > few frames of the committed sample saved as plain images. Until then, the cells above are
-# > the way to run the model on your own files.
+# For photos as they come (whole frames of any size, no crops, no `K` at hand),
+# `sparsepose-lite predict PHOTOS --out DIR` (in Python `sparsepose_lite.predict.
+# predict_folder`) does the rest: it reads the files, finds each photo's `K` (from its EXIF,
+# or from `--fov`, `--focal-px` or `--intrinsics`), crops around the object (from `--masks`,
+# or the centred square, which it reports as a guess) and writes the poses as `cameras.json`,
+# a COLMAP text model, nerfstudio's `transforms.json` and a picture, `cameras.png`. Its
+# default method is the synchronised model. Here on five whole frames of the robot's
+# sequence, copied as plain files with their masks, and the focal length the annotations
+# give:
+
+# %%
+sequence_dir = SAMPLE / "robot/robot_s0_0000"
+photo_dir, mask_dir = folder / "photos", folder / "masks"
+photo_dir.mkdir(), mask_dir.mkdir()
+chosen = [1, 3, 5, 7, 9]  # frame numbers
+for n in chosen:
+    shutil.copy(sequence_dir / f"images/frame{n:06d}.jpg", photo_dir)
+    shutil.copy(sequence_dir / f"masks/frame{n:06d}.png", mask_dir)
+annotated = load_category(SAMPLE, "robot")[0]
+rows = [[f.frame_number for f in annotated.frames].index(n) for n in chosen]
+focal = float(annotated.K[rows[0], 0, 0])
+poses = predict_folder(photo_dir, focal_px=focal, masks=mask_dir, out=folder / "poses")
+print(poses.method, [c.file.name for c in poses.cameras])
+print("written:", sorted(p.name for p in (folder / "poses").iterdir()))
+m = camera_metrics(poses.R, poses.t, annotated.R[rows], annotated.t[rows])
+print("against the annotations:", {k: round(v, 2) for k, v in m.items()})
+display(IPythonImage(filename=str(folder / "poses/cameras.png"), width=640))
+
+# %% [markdown]
+# As in section 3, few pairs are right: the model, not the tool, is what limits them here
+# (notebook 07). The poses it reports are those of the photos as stored: each `K` is the photo's
+# own, in its pixels, and `R`, `t` are in the canonical frame of photo 0, as in section 3.
+# Checked: photo 0 is the identity, and its `K` is the focal length given with the principal
+# point at the photo's centre.
+
+# %%
+first = poses.cameras[0]
+assert torch.allclose(
+    torch.as_tensor(first.R, dtype=torch.float64), torch.eye(3, dtype=torch.float64), atol=1e-6
+)
+H, W = np.asarray(Image.open(first.file)).shape[:2]
+assert np.allclose(
+    np.asarray(first.K), [[focal, 0, (W - 1) / 2], [0, focal, (H - 1) / 2], [0, 0, 1]]
+)
 
 # %% [markdown]
 # ## 6. Where to go next
@@ -235,6 +281,7 @@ assert float(moved.max()) < 1.0  # only the 8-bit rounding of the files differs
 #
 # ```bash
 # sparsepose-lite info                # versions, conventions, optional libraries found
+# sparsepose-lite predict photos/ --fov 50 --out poses/   # your own photos (section 5)
 # sparsepose-lite reproduce --quick   # test set, shipped model vs baselines, figures, report
 # sparsepose-lite evaluate --data data/synthetic/sample --methods identity,sparsepose \
 #     --views 3,5 --sequences 1 --out runs/eval_sample
@@ -251,7 +298,9 @@ assert float(moved.max()) < 1.0  # only the 8-bit rounding of the files differs
 #   frame (camera 0 = identity); `synchronise=True` uses every view as the reference once.
 # * The metrics are relative: in the canonical frame, camera i's rotation error is the error
 #   of the pair (0, i), and the world frame of the truth does not matter.
-# * Any images of any size work, with their pixel intrinsics, cropped around the object.
+# * Any images of any size work, with their pixel intrinsics, cropped around the object;
+#   `sparsepose-lite predict` (`predict_folder`) does the crops and the intrinsics for a
+#   folder of photos and writes the poses in COLMAP's and nerfstudio's formats.
 #
 # ## Exercises
 #
