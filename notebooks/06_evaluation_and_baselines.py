@@ -409,6 +409,10 @@ for method_name in methods:
 # One sequence is one draw. The package's full evaluation protocol (`results/full`: 104
 # held-out sequences for each C, the classical methods on 512² renders, the learned methods
 # with the shipped checkpoint) shows what happens on average. Its committed summary:
+#
+# > The learned rows come from the shipped checkpoint, which departs from the paper's model:
+# > paired input, the robust loss off, a 64-pixel CNN instead of DINO, P = 64 points and
+# > T = 4 steps, and the initial translation as an offset (notebook 00 lists each).
 
 # %%
 summary = json.loads((REPO / "results/full/eval/summary.json").read_text())["results"]
