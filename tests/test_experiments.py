@@ -15,13 +15,12 @@ def driver(name: str):
     return runpy.run_path(str(EXPERIMENTS / f"{name}.py"), run_name="driver")["main"]
 
 
-def test_only_the_ported_drivers_are_kept():
-    assert sorted(p.name for p in EXPERIMENTS.glob("*.py")) == [
-        "accuracy_by_angle.py",
-        "window_eval.py",
-    ]
+def test_every_driver_is_listed_in_the_readme():
     readme = (EXPERIMENTS / "README.md").read_text()
-    assert "research-log-runs" in readme and "window_eval.py" in readme
+    assert "research-log-runs" in readme
+    drivers = sorted(p.name for p in EXPERIMENTS.glob("*.py"))
+    assert "window_eval.py" in drivers
+    assert [d for d in drivers if f"`{d}" not in readme] == []
 
 
 @pytest.mark.slow
