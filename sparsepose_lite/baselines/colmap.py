@@ -90,28 +90,9 @@ def run_colmap(
         pycolmap.logging.minloglevel = old_level
 
 
-def _run_in(root: Path, images, K, seed, num_threads, max_features, min_model_size):
-    """:func:`run_colmap` inside the folder ``root``."""
-    C = images.shape[0]
-    K = torch.as_tensor(K, dtype=torch.float64).reshape(C, 3, 3)
-    _, _, params = colmap_from_opencv(
-        K, torch.eye(3, dtype=torch.float64).expand(C, 3, 3), torch.zeros(C, 3, dtype=torch.float64)
-    )
-    R_out = torch.eye(3, dtype=torch.float64).repeat(C, 1, 1)
-    t_out = torch.zeros(C, 3, dtype=torch.float64)
-    reg = torch.zeros(C, dtype=torch.bool)
-    info: dict[str, Any] = {}
-    clock = time.perf_counter()
-    img_dir, out_dir = root / "images", root / "sparse"
-    img_dir.mkdir(parents=True, exist_ok=True)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    db_path = root / "database.db"
-    if db_path.exists():
-        db_path.unlink()
-    names = [f"view_{i:03d}.png" for i in range(C)]
-    for name, img in zip(names, images, strict=True):
-        _write_png(img_dir / name, img)
-
+def _extract(db_path: Path, img_dir: Path, names, params, num_threads, max_features) -> list:
+    """SIFT features of every image, each camera's known intrinsics stored as its prior;
+    returns the number of features per image."""
     shared = bool(torch.allclose(params, params[:1].expand_as(params)))
     reader = pycolmap.ImageReaderOptions()
     reader.camera_model = "PINHOLE"
@@ -135,9 +116,11 @@ def _run_in(root: Path, images, K, seed, num_threads, max_features, min_model_si
             cam.params = params[i].tolist()
             cam.has_prior_focal_length = True
             db.update_camera(cam)
-        info["features"] = [int(db.num_keypoints_for_image(by_name[n].image_id)) for n in names]
-    info["seconds_extract"] = time.perf_counter() - clock
+        return [int(db.num_keypoints_for_image(by_name[n].image_id)) for n in names]
 
+
+def _match(db_path: Path, seed, num_threads) -> int:
+    """Exhaustive matching with geometric verification; returns the verified pairs."""
     matching = pycolmap.FeatureMatchingOptions()
     matching.num_threads = num_threads
     verification = pycolmap.TwoViewGeometryOptions()
@@ -149,9 +132,12 @@ def _run_in(root: Path, images, K, seed, num_threads, max_features, min_model_si
         device=pycolmap.Device.cpu,
     )
     with pycolmap.Database.open(db_path) as db:
-        info["verified_pairs"] = int(db.num_verified_image_pairs())
-    info["seconds_match"] = time.perf_counter() - clock - info["seconds_extract"]
+        return int(db.num_verified_image_pairs())
 
+
+def _map(db_path: Path, img_dir: Path, out_dir: Path, seed, num_threads, min_model_size) -> dict:
+    """Incremental mapping with the intrinsics held fixed; ``{index: Reconstruction}``, empty
+    (not an exception) when mapping fails."""
     opts = pycolmap.IncrementalPipelineOptions()
     opts.min_model_size = int(min_model_size)
     opts.ba_refine_focal_length = False
@@ -162,23 +148,21 @@ def _run_in(root: Path, images, K, seed, num_threads, max_features, min_model_si
     opts.random_seed = int(seed)
     opts.num_threads = num_threads
     opts.extract_colors = False
-    models = pycolmap.incremental_mapping(db_path, img_dir, out_dir, options=opts)
-    info["models"] = len(models)  # an empty dict, not an exception, when mapping fails
-    info["seconds_map"] = (
-        time.perf_counter() - clock - info["seconds_extract"] - info["seconds_match"]
-    )
-    if not models:
-        return R_out, t_out, reg, info
-    best = max(models.values(), key=lambda r: r.num_reg_images())
+    return pycolmap.incremental_mapping(db_path, img_dir, out_dir, options=opts)
+
+
+def _read_poses(model, names, K, R_out, t_out, reg) -> float:
+    """Fill ``R_out, t_out, reg`` (OpenCV convention) from the registered images of ``model``;
+    returns how far (px) its intrinsics moved from ``K`` (0 when held fixed)."""
     index = {name: i for i, name in enumerate(names)}
     moved = 0.0
-    for image in best.images.values():
+    for image in model.images.values():
         if not image.has_pose:
             continue
         i = index[image.name]
         pose = image.cam_from_world()  # a method in pycolmap 4.x
         x, y, z, w = (float(v) for v in pose.rotation.quat)  # pycolmap stores (x, y, z, w)
-        cam = best.cameras[image.camera_id]
+        cam = model.cameras[image.camera_id]
         K_i, R_i, t_i = opencv_from_colmap(
             torch.tensor([w, x, y, z], dtype=torch.float64),
             torch.tensor(np.asarray(pose.translation), dtype=torch.float64),
@@ -186,7 +170,44 @@ def _run_in(root: Path, images, K, seed, num_threads, max_features, min_model_si
         )
         moved = max(moved, float((K_i - K[i]).abs().max()))
         R_out[i], t_out[i], reg[i] = R_i, t_i, True
-    info["intrinsics_moved_px"] = moved
+    return moved
+
+
+def _run_in(root: Path, images, K, seed, num_threads, max_features, min_model_size):
+    """:func:`run_colmap` inside the folder ``root``."""
+    C = images.shape[0]
+    K = torch.as_tensor(K, dtype=torch.float64).reshape(C, 3, 3)
+    _, _, params = colmap_from_opencv(
+        K, torch.eye(3, dtype=torch.float64).expand(C, 3, 3), torch.zeros(C, 3, dtype=torch.float64)
+    )
+    R_out = torch.eye(3, dtype=torch.float64).repeat(C, 1, 1)
+    t_out = torch.zeros(C, 3, dtype=torch.float64)
+    reg = torch.zeros(C, dtype=torch.bool)
+    info: dict[str, Any] = {}
+    clock = time.perf_counter()
+    img_dir, out_dir = root / "images", root / "sparse"
+    img_dir.mkdir(parents=True, exist_ok=True)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    db_path = root / "database.db"
+    if db_path.exists():
+        db_path.unlink()
+    names = [f"view_{i:03d}.png" for i in range(C)]
+    for name, img in zip(names, images, strict=True):
+        _write_png(img_dir / name, img)
+
+    info["features"] = _extract(db_path, img_dir, names, params, num_threads, max_features)
+    info["seconds_extract"] = time.perf_counter() - clock
+    info["verified_pairs"] = _match(db_path, seed, num_threads)
+    info["seconds_match"] = time.perf_counter() - clock - info["seconds_extract"]
+    models = _map(db_path, img_dir, out_dir, seed, num_threads, min_model_size)
+    info["models"] = len(models)
+    info["seconds_map"] = (
+        time.perf_counter() - clock - info["seconds_extract"] - info["seconds_match"]
+    )
+    if not models:
+        return R_out, t_out, reg, info
+    best = max(models.values(), key=lambda r: r.num_reg_images())
+    info["intrinsics_moved_px"] = _read_poses(best, names, K, R_out, t_out, reg)
     return R_out, t_out, reg, info
 
 

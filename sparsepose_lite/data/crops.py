@@ -153,6 +153,27 @@ def crop_nearest(depth: torch.Tensor, box: torch.Tensor, size: int) -> torch.Ten
     return torch.where(valid, out, torch.zeros_like(out))
 
 
+def resize_frame(
+    image: torch.Tensor, K: torch.Tensor, scale: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """A whole frame ``(3, H, W)`` resized by ``scale`` (antialiased bilinear; each side rounded)
+    and its intrinsics ``(3, 3)`` to match (float64), no crop.
+
+    >>> img, K = resize_frame(torch.zeros(3, 100, 200), torch.eye(3, dtype=torch.float64), 0.5)
+    >>> tuple(img.shape), K[0, 0].item()
+    ((3, 50, 100), 0.5)
+    """
+    H, W = image.shape[-2:]
+    hw = (max(1, round(H * scale)), max(1, round(W * scale)))
+    if hw != (H, W):
+        image = F.interpolate(
+            image[None], size=hw, mode="bilinear", align_corners=False, antialias=True
+        )[0]
+    box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
+    K = crop_resize_intrinsics(torch.as_tensor(K, dtype=torch.float64), box, hw)
+    return image.clamp(0, 1), K
+
+
 def whole_frames(
     images: torch.Tensor, masks: torch.Tensor, K: torch.Tensor, R: torch.Tensor, t: torch.Tensor
 ) -> dict[str, torch.Tensor]:

@@ -17,8 +17,9 @@ The protocol (``docs/conventions.md``, "Metrics"):
   in the same shuffled order for every method and run; crops or full frames at each method's
   resolution (full frames re-rendered from the synthetic world where a generated root stores
   them smaller, :mod:`~.frames`).
-* Learned methods (``sparsepose``, ``init``, ``sparsepose-sync``) use ``--checkpoint``, by
-  default the shipped checkpoint; the reports name the one used.
+* Learned methods (``sparsepose``, ``init``, ``sparsepose-sync``, ``search``,
+  ``sparsepose-search``) use ``--checkpoint``, by default the shipped checkpoint; the reports
+  name the one used (the search methods need a checkpoint with a search stage).
 * Metrics: :func:`sparsepose_lite.metrics.camera_metrics` against the ground truth;
   unregistered cameras count as wrong. A method that raises on one sequence scores it as
   all-unregistered (the error is recorded and printed) so one failure never ends a long run.

@@ -76,7 +76,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         nargs="+",
         default=["identity", "random", "opencv", "colmap"],
         help="comma- or space-separated: identity random opencv colmap sparsepose init "
-        "sparsepose-sync",
+        "sparsepose-sync search sparsepose-search",
     )
     parser.add_argument(
         "--checkpoint",

@@ -92,26 +92,19 @@ class FrameSource:
     def _stored(self, seq, positions: Sequence[int], size: int | None):
         """The stored frames, the shorter side resized to ``size`` (``None``: as stored)."""
         import torch
-        import torch.nn.functional as F
 
-        from ..cameras import crop_resize_intrinsics
         from ..data.co3d import load_image
+        from ..data.crops import resize_frame
 
         images, Ks = [], []
         for i in positions:
             r = seq.frames[int(i)]
             img = torch.from_numpy(load_image(self.root / r.image_path).copy())
             img = img.permute(2, 0, 1).float() / 255.0
-            H, W = img.shape[-2:]
-            s = 1.0 if size is None else size / min(H, W)
-            hw = (max(1, round(H * s)), max(1, round(W * s)))
-            if hw != (H, W):
-                img = F.interpolate(
-                    img[None], size=hw, mode="bilinear", align_corners=False, antialias=True
-                )[0]
-            box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
-            Ks.append(crop_resize_intrinsics(seq.K[int(i)], box, hw))
-            images.append(img.clamp(0, 1))
+            s = 1.0 if size is None else size / min(img.shape[-2:])
+            img, K = resize_frame(img, seq.K[int(i)], s)
+            images.append(img)
+            Ks.append(K)
         if len({tuple(x.shape) for x in images}) != 1:
             raise ValueError(f"{seq.category}/{seq.sequence_name}: frames of different sizes")
         return torch.stack(images), torch.stack(Ks)

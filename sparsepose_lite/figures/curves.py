@@ -37,6 +37,8 @@ METHOD_COLORS = {
     "sparsepose": "tab:red",
     "sparsepose-sync": "darkred",
     "init": "tab:orange",
+    "search": "tab:purple",
+    "sparsepose-search": "indigo",
     "colmap": "tab:blue",
     "opencv": "tab:green",
 }

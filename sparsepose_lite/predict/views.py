@@ -100,19 +100,15 @@ def _crops(
 def _full_frames(
     photos: Sequence[Photo], Ks: Sequence[torch.Tensor], size: int | None
 ) -> tuple[torch.Tensor, torch.Tensor, list[str]]:
+    from ..data.crops import resize_frame
+
     images, out_K = [], []
     for photo, K in zip(photos, Ks, strict=True):
         img = _float_image(photo)
-        H, W = img.shape[-2:]
-        s = 1.0 if size is None else min(1.0, size / min(H, W))
-        hw = (max(1, round(H * s)), max(1, round(W * s)))
-        if hw != (H, W):
-            img = F.interpolate(
-                img[None], size=hw, mode="bilinear", align_corners=False, antialias=True
-            )[0]
-        box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
-        out_K.append(crop_resize_intrinsics(K, box, hw))
-        images.append(img.clamp(0, 1))
+        s = 1.0 if size is None else min(1.0, size / min(img.shape[-2:]))
+        img, K = resize_frame(img, K, s)
+        images.append(img)
+        out_K.append(K)
     Hmax = max(x.shape[-2] for x in images)
     Wmax = max(x.shape[-1] for x in images)
     notes = []

@@ -35,7 +35,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--methods",
         default=None,
         help="comma-separated methods (default: identity,random,opencv,colmap,init,"
-        "sparsepose,sparsepose-sync; those not installed are skipped)",
+        "sparsepose,sparsepose-sync,search,sparsepose-search; those not installed, and the "
+        "search methods with a checkpoint without a search stage, are skipped)",
     )
     parser.add_argument("--sequences", type=int, default=None, help="sequences per category")
     parser.add_argument("--views", default=None, help="numbers of views, e.g. 3-9 or 3,5,9")

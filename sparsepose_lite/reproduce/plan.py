@@ -37,7 +37,8 @@ class Plan:
         ablation_steps: steps of every ablation run (``None``: the checkpoint's budget).
         seed: the evaluation seed.
         not_installed: ``{method: why}`` for the methods skipped because their library is
-            not installed (filled in by :func:`~sparsepose_lite.reproduce.run.reproduce`).
+            not installed or the checkpoint has no stage for them (filled in by
+            :func:`~sparsepose_lite.reproduce.run.reproduce`).
     """
 
     mode: str
@@ -66,7 +67,7 @@ class Plan:
             f"- evaluation: {self.sequences} sequence(s) per category, C = "
             f"{', '.join(map(str, self.views))}, seed {self.seed}",
             f"- methods: {', '.join(self.methods)}",
-            *[f"- not installed, skipped: {why}" for why in self.not_installed.values()],
+            *[f"- skipped: {why}" for why in self.not_installed.values()],
             f"- checkpoint: `{self.checkpoint}`",
             f"- camera-centre figure: {self.pose_sequences} sequence(s) at C = "
             f"{', '.join(map(str, self.pose_views))}; LSTM-steps figure: "
@@ -88,12 +89,16 @@ class Plan:
         return "\n".join(lines)
 
 
+#: The methods that need a checkpoint with a search stage (``train --stage view-head``).
+SEARCH_METHODS = ("search", "sparsepose-search")
+
+
 def default_methods(learned: bool = True) -> list[str]:
     """The floors, OpenCV, COLMAP and the learned methods (``reproduce`` skips the ones this
-    install cannot run)."""
+    install cannot run, and the search methods where the checkpoint has no search stage)."""
     methods = ["identity", "random", "opencv", "colmap"]
     if learned:
-        methods += ["init", "sparsepose", "sparsepose-sync"]
+        methods += ["init", "sparsepose", "sparsepose-sync", *SEARCH_METHODS]
     return methods
 
 

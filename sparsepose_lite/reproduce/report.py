@@ -67,6 +67,9 @@ def check_targets(summary: dict[str, Any], C_timing: int, timing: list[dict]) ->
         ("sparsepose", "init", 0.0),
         ("sparsepose-sync", "colmap", 30.0),
         ("sparsepose-sync", "sparsepose", 0.0),
+        ("sparsepose-search", "colmap", 30.0),
+        ("sparsepose-search", "sparsepose", 0.0),  # the search stage's gain
+        ("sparsepose-search", "search", 0.0),  # the refiner's, on the search's poses
     )
     for ours, other, margin in comparisons:
         if ours not in res:
@@ -88,7 +91,7 @@ def check_targets(summary: dict[str, Any], C_timing: int, timing: list[dict]) ->
             + ")"
         )
     secs = {r["method"]: r for r in timing}
-    for ours in ("sparsepose", "sparsepose-sync"):
+    for ours in ("sparsepose", "sparsepose-sync", "sparsepose-search"):
         if "colmap" in secs and ours in secs:
             ratio = secs["colmap"]["seconds"] / max(secs[ours]["seconds"], 1e-12)
             lines.append(
@@ -97,7 +100,7 @@ def check_targets(summary: dict[str, Any], C_timing: int, timing: list[dict]) ->
                 f"({ratio:.3g}x)"
             )
     floors = [m for m in ("identity", "random") if m in res]
-    for m in ("sparsepose", "init", "sparsepose-sync"):
+    for m in ("sparsepose", "init", "sparsepose-sync", "search", "sparsepose-search"):
         if m in res and floors:
             beats = all(rra(m, c) > max(rra(f, c) for f in floors) for c in views if c in res[m])
             lines.append(

@@ -12,7 +12,29 @@ from typing import Any
 
 from .._checks import load_torch_file
 from ..files import atomic_write_text
-from .plan import DEFAULT_OUT, Plan, check_checkpoint
+from .plan import DEFAULT_OUT, SEARCH_METHODS, Plan, check_checkpoint
+
+
+def without_absent_stages(plan: Plan) -> Plan:
+    """``plan`` without the search methods when its checkpoint has no search stage (each
+    skipped one noted in ``plan.not_installed`` and printed)."""
+    wanted = [m for m in plan.methods if m in SEARCH_METHODS]
+    if not wanted:
+        return plan
+    from ..model import load_model
+
+    if load_model(plan.checkpoint).search is not None:
+        return plan
+    why = (
+        f"{', '.join(wanted)}: {plan.checkpoint} has no search stage "
+        "(sparsepose-lite train --stage view-head makes one)"
+    )
+    print(f"reproduce: skipped: {why}", flush=True)
+    return replace(
+        plan,
+        methods=[m for m in plan.methods if m not in SEARCH_METHODS],
+        not_installed={**plan.not_installed, ", ".join(wanted): why},
+    )
 
 
 def ensure_test_set(plan: Plan, progress: bool = True) -> dict[str, Any]:
@@ -150,6 +172,7 @@ def reproduce(
     plan = replace(plan, methods=methods, not_installed={**plan.not_installed, **not_installed})
     if any(method_info(m).needs_checkpoint for m in plan.methods) or plan.ablations:
         check_checkpoint(plan.checkpoint)
+        plan = without_absent_stages(plan)
     command = command or "reproduce " + plan.mode
     print(f"reproduce: plan\n{plan.describe()}", flush=True)
     out.mkdir(parents=True, exist_ok=True)
