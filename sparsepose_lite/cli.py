@@ -46,6 +46,11 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         "sparsepose_lite.figures",
         "every figure of the paper (PNG + PDF) from an evaluate folder",
     ),
+    "nvs": (
+        "sparsepose_lite.nvs",
+        "novel views from each method's cameras: a voxel field fit with pose refinement, PSNR "
+        "and SSIM of held-out frames",
+    ),
     "predict": (
         "sparsepose_lite.predict",
         "camera poses for your own photos of one object: cameras.json, COLMAP, nerfstudio, a "

@@ -1,0 +1,83 @@
+"""``sparsepose-lite nvs``'s command line: ``configure_parser`` and ``main``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..evaluation.cli import add_run_options, apply_run_options, parse_methods, parse_views
+
+#: = run.DEFAULT_METHODS (spelled out: no torch import for --help).
+DEFAULT_METHODS = "gt,identity,init,sparsepose-sync,opencv,colmap"
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", required=True, help="a CO3D-format root with masks")
+    parser.add_argument(
+        "--checkpoint", default=None, help="weights of the learned methods (default: shipped)"
+    )
+    parser.add_argument("--views", default="3,9", help="numbers of input views C: 3,9 or 3-9")
+    parser.add_argument("--out", required=True, help="output folder; an existing one is resumed")
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        default=[DEFAULT_METHODS],
+        help=f"starting cameras: gt (the truth) and pose methods (default: {DEFAULT_METHODS})",
+    )
+    parser.add_argument(
+        "--sequences",
+        type=int,
+        default=3,
+        metavar="N",
+        help="sequences in all (categories in turn)",
+    )
+    parser.add_argument(
+        "--categories", nargs="+", default=None, help="a subset of the root's categories"
+    )
+    parser.add_argument("--steps", type=int, default=400, help="optimisation steps per fit")
+    parser.add_argument(
+        "--seconds", type=float, default=None, help="time budget per fit (default: none)"
+    )
+    parser.add_argument("--image-size", type=int, default=64, help="side of the crops (pixels)")
+    parser.add_argument("--heldout", type=int, default=4, help="held-out frames per sequence")
+    parser.add_argument(
+        "--pose-lr", type=float, default=1e-3, help="pose refinement's learning rate (0: off)"
+    )
+    parser.add_argument("--device", default="cpu", help="torch device (only cpu is supported)")
+    parser.add_argument("--seed", type=int, default=0, help="evaluation seed (views, order)")
+    add_run_options(parser)
+
+
+def main(args: argparse.Namespace) -> int:
+    from .._checks import writable_folder
+
+    if args.device != "cpu":
+        raise ValueError(f"--device: only cpu is supported, got {args.device!r}")
+    if args.steps < 1:
+        raise ValueError(f"--steps must be at least 1, got {args.steps}")
+    writable_folder(args.out)
+    apply_run_options(args, plotting=True)
+    from .fit import FitSettings
+    from .report import method_means
+    from .run import CSV, FIGURE, novel_views
+
+    settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)
+    records = novel_views(
+        args.data,
+        parse_methods(args.methods),
+        parse_views(args.views),
+        args.sequences,
+        args.out,
+        checkpoint=args.checkpoint,
+        categories=args.categories,
+        settings=settings,
+        image_size=args.image_size,
+        heldout=args.heldout,
+        seed=args.seed,
+        progress=not args.quiet,
+    )
+    for key in ("psnr", "ssim"):
+        for m, by_c in method_means(records, key).items():
+            print(f"{key} {m}: " + ", ".join(f"C={C} {v:.3f}" for C, v in by_c.items()))
+    print(f"wrote {Path(args.out) / CSV}, {FIGURE}, records.jsonl, renders/")
+    return 0
