@@ -25,15 +25,19 @@ Steps (each resumes where an interrupted run stopped):
    ``full`` model is the paper's, with the adaptive robust kernel (``robust_scale_init="auto"``)
    even where the checkpoint trained without it, so that ablation (6) differs from it.
    Each is evaluated like the checkpoint (method ``sparsepose``) into ``OUT/ablations/NAME``.
-4. **Figures** (``sparsepose-lite figures``) into ``OUT/figures``.
-5. **Report**: ``OUT/REPORT.md`` with the plan, the command, the machine, the tables, the
+4. **Novel views** (``--full`` only; ``sparsepose-lite nvs``, :mod:`sparsepose_lite.nvs`):
+   a voxel field fit from ``gt``'s and each method's cameras (but ``random``'s) on 3
+   sequences at C = 3 and 9, scored on held-out frames, into ``OUT/nvs``.
+5. **Figures** (``sparsepose-lite figures``) into ``OUT/figures``.
+6. **Report**: ``OUT/REPORT.md`` with the plan, the command, the machine, the tables, the
    figures, the targets checked, and the time of each step.
 
 The quick plan: every held-out category, 1 sequence each, C in {3, 5, 7, 9}; the camera-centre
 figure on 2 sequences at C = 3 and 9; the LSTM-steps curve on C = 3, 6, 9. The full plan: 13
-sequences per category (8 categories: 104 sequences per C, at least 100), C = 3..9, and
-the seven ablation runs: hours on 2 CPU cores (measured: the quick plan took about 4 minutes
-with the CPU shared; COLMAP and OpenCV take about 5 s per 9-view sequence there).
+sequences per category (8 categories: 104 sequences per C, at least 100), C = 3..9, the
+seven ablation runs and the novel-view fits: hours on 2 CPU cores (measured: the quick plan
+took about 4 minutes with the CPU shared; COLMAP and OpenCV take about 5 s per 9-view sequence
+there; a novel-view fit about a minute).
 
 The package: :mod:`~.plan` (:class:`Plan`, :func:`make_plan`), :mod:`~.run` (the steps,
 :func:`reproduce`), :mod:`~.report` (``REPORT.md``) and :mod:`~.cli`.

@@ -35,6 +35,9 @@ class Plan:
             ``views``, the first, the middle and the last).
         ablations: train and evaluate the ablations.
         ablation_steps: steps of every ablation run (``None``: the checkpoint's budget).
+        nvs_views, nvs_sequences, nvs_steps: the novel-view comparison (``sparsepose-lite nvs``
+            with ``gt`` and the methods but ``random``): its C values (empty: not run), the
+            sequences in all and the steps of each fit.
         seed: the evaluation seed.
         not_installed: ``{method: why}`` for the methods skipped because their library is
             not installed (filled in by :func:`~sparsepose_lite.reproduce.run.reproduce`).
@@ -54,6 +57,9 @@ class Plan:
     steps_sequences: int = 1
     ablations: bool = False
     ablation_steps: int | None = None
+    nvs_views: list[int] = field(default_factory=list)
+    nvs_sequences: int = 3
+    nvs_steps: int = 400
     seed: int = 0
     not_installed: dict[str, str] = field(default_factory=dict)
 
@@ -84,6 +90,13 @@ class Plan:
                 else "not run (figure lists them as missing unless "
                 "OUT/ablations holds them; `--full` runs them)"
             ),
+            "- novel views: "
+            + (
+                f"{self.nvs_sequences} sequence(s) at C = {', '.join(map(str, self.nvs_views))}, "
+                f"{self.nvs_steps} steps per fit"
+                if self.nvs_views
+                else "not run (`--full` runs them)"
+            ),
         ]
         return "\n".join(lines)
 
@@ -106,8 +119,8 @@ def make_plan(
     """The quick or full plan (module docstring), with ``overrides`` of :class:`Plan` fields.
 
     >>> p = make_plan("full", checkpoint="model.pt", methods=["identity"])
-    >>> p.sequences, p.views, p.ablations
-    (13, [3, 4, 5, 6, 7, 8, 9], True)
+    >>> p.sequences, p.views, p.ablations, p.nvs_views
+    (13, [3, 4, 5, 6, 7, 8, 9], True, [3, 9])
     """
     if mode not in ("quick", "full"):
         raise ValueError(f"mode must be 'quick' or 'full', got {mode!r}")
@@ -130,6 +143,7 @@ def make_plan(
             pose_views=[3, 6, 9],
             steps_sequences=2,
             steps_views=[3, 5, 7, 9],
+            nvs_views=[3, 9],
         )
     plan = replace(Plan(**base), **{k: v for k, v in overrides.items() if v is not None})
     # the figures' C values are evaluated ones, so that their floors come from the same C

@@ -123,6 +123,27 @@ def run_ablations(plan: Plan, out: Path, progress: bool = True) -> dict[str, Any
     return info
 
 
+def run_novel_views(plan: Plan, out: Path, progress: bool = True) -> list[dict]:
+    """``sparsepose-lite nvs`` into ``out/nvs``: ``gt`` and the plan's methods but ``random``
+    (which never looks at the images), at ``plan.nvs_views``."""
+    from ..nvs.fit import FitSettings
+    from ..nvs.run import GROUND_TRUTH, novel_views
+
+    methods = [GROUND_TRUTH] + [m for m in plan.methods if m != "random"]
+    return novel_views(
+        plan.data,
+        methods,
+        plan.nvs_views,
+        plan.nvs_sequences,
+        out / "nvs",
+        checkpoint=plan.checkpoint,
+        categories=plan.categories,
+        settings=FitSettings(steps=plan.nvs_steps),
+        seed=plan.seed,
+        progress=progress,
+    )
+
+
 def reproduce(
     plan: Plan,
     out: str | os.PathLike = DEFAULT_OUT,
@@ -179,6 +200,11 @@ def reproduce(
         t0 = time.perf_counter()
         ablations = run_ablations(plan, out, progress=progress)
         stages["ablations"] = time.perf_counter() - t0
+
+    if plan.nvs_views:
+        t0 = time.perf_counter()
+        run_novel_views(plan, out, progress=progress)
+        stages["novel views"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     learned = [m for m in plan.methods if method_info(m).needs_checkpoint]

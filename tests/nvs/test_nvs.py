@@ -191,3 +191,19 @@ def test_cli_writes_resumes_and_refuses_bad_input(tmp_path, monkeypatch, capsys)
         assert _cli(*common, "--methods", "gt", *bad) == 2, bad
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "error" in err[0], err
+
+
+def test_reproduce_full_runs_novel_views_and_quick_does_not(tmp_path):
+    import sparsepose_lite.reproduce as rp
+    from sparsepose_lite.reproduce.run import run_novel_views
+
+    assert rp.make_plan("quick", checkpoint="m.pt").nvs_views == []
+    plan = rp.make_plan("full", checkpoint="m.pt", data=SAMPLE, methods=["identity", "random"])
+    assert plan.nvs_views == [3, 9] and "novel views: 3 sequence(s)" in plan.describe()
+    plan = rp.make_plan(
+        "full", checkpoint="m.pt", data=SAMPLE, methods=["identity", "random"],
+        nvs_views=[3], nvs_sequences=1, nvs_steps=2,
+    )  # fmt: skip
+    records = run_novel_views(plan, tmp_path, progress=False)
+    assert [r["method"] for r in records] == ["gt", "identity"]  # random never looks
+    assert (tmp_path / "nvs" / "nvs.csv").is_file()
