@@ -54,7 +54,8 @@ def plot_nvs(records: Sequence[dict], out: Path, methods: Sequence[str]):
         ax.set_ylabel(label)
         ax.set_title(f"held-out {label.split()[0]} (mean over sequences)")
         ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=8, loc="best")
+    handles, labels = axes[0].get_legend_handles_labels()
+    top.legend(handles, labels, fontsize=8, loc="outside right center")
     grid = bottom.subplots(len(rows), 1, squeeze=False)[:, 0]
     for ax, (label, img) in zip(grid, images, strict=True):
         ax.set_axis_off()
