@@ -48,8 +48,9 @@ from sparsepose_lite import figures as fg
 from sparsepose_lite.baselines import method_info
 from sparsepose_lite.evaluation import evaluate
 from sparsepose_lite.exercises import reference_solution
-from sparsepose_lite.files import read_json, read_jsonl
+from sparsepose_lite.files import number, read_csv, read_json, read_jsonl
 from sparsepose_lite.model import load_model, shipped_checkpoint
+from sparsepose_lite.nvs.report import method_means
 from sparsepose_lite.world import TEST_CATEGORIES
 
 plt.rcParams["figure.dpi"] = 80
@@ -320,9 +321,49 @@ else:
 # **The paper**: NeRFormer renders, refined with BARF, from each method's cameras; PSNR and
 # LPIPS against C, SparsePose best, and a "BARF only" start from identity cameras failing.
 #
-# > **To be added:** the package's novel-view harness, which renders the held-out views from
-# > each method's cameras and scores them, is not part of the package yet. When it is, this
-# > section will set its PSNR and LPIPS figure beside the paper's.
+# **Here**: `sparsepose-lite nvs` (`sparsepose_lite.nvs`) fits a small radiance field, a
+# dense voxel grid of density and colour, to the 64 x 64 object crops of the C input views
+# (composited on white by their masks), jointly refining the cameras as BARF does, from each
+# method's cameras put into the truth's world by a similarity. It renders 4 held-out frames
+# of the same orbit from their true cameras (carried into the field's frame by aligning the
+# refined inputs to the truth again) and scores them. `gt` starts from the true cameras: the
+# upper bound. `identity` starts every camera at one pose: "BARF alone". The committed run,
+# `results/nvs` (its README has the command), covers 3 held-out sequences at C = 3 and 9.
+#
+# > **Departures.** A per-scene voxel grid fit in about half a minute on a CPU replaces
+# > NeRFormer; the grid's coarse-to-fine growth replaces BARF's frequency annealing; there is
+# > no test-time pose optimisation, and no LPIPS (it needs network weights).
+
+# %%
+NVS = REPO / "results/nvs"
+nvs_rows = read_csv(NVS / "nvs.csv", {"method": str, "category": str, "sequence": str}, number)
+nvs_psnr, nvs_ssim = method_means(nvs_rows, "psnr"), method_means(nvs_rows, "ssim")
+nvs_views = sorted({r["views"] for r in nvs_rows})
+print(f"{'start':16s}" + "".join(f"  PSNR C={C}  SSIM C={C}" for C in nvs_views))
+for m in nvs_psnr:
+    cells = "".join(f"  {nvs_psnr[m][C]:10.1f}  {nvs_ssim[m][C]:10.2f}" for C in nvs_views)
+    print(f"{m:16s}{cells}")
+display(Image(filename=str(NVS / "nvs.png"), width=760))
+
+# %% [markdown]
+# What the numbers say (they were 19.7 dB for `gt` at C = 9, 9.3 for `init`, 8.8 for
+# `sparsepose-sync`, 10.3 for `identity` and 14.6 for COLMAP when this was written):
+#
+# * **Better cameras give better views.** The true cameras give a recognisable object, and
+#   more of them a better one (C = 3 to 9). COLMAP, where it registers every camera (the
+#   couch), is as good as the truth. *Matches the paper's claim.*
+# * **SparsePose best.** *Does not match.* The learned starts score below `identity`: their
+#   cameras are wrong by tens of degrees (the accuracy of section 2), too far for pose
+#   refinement to pull in, and a grid fit to inconsistent cameras renders fragments, which
+#   score lower than the empty white image that `identity`'s collapsed field renders.
+
+# %%
+best_C = max(nvs_views)
+assert max(nvs_psnr, key=lambda m: nvs_psnr[m][best_C]) == "gt"
+assert nvs_psnr["gt"][best_C] > nvs_psnr["gt"][min(nvs_views)]
+learned = [m for m in nvs_psnr if m in ("init", "sparsepose", "sparsepose-sync")]
+gap = nvs_psnr["gt"][best_C] - max(nvs_psnr[m][best_C] for m in learned)
+print(f"C = {best_C}: the truth leads; the best learned start is {gap:.1f} dB below it")
 
 # %% [markdown]
 # ## 9. What matches, what does not, and why
@@ -342,7 +383,9 @@ else:
 # * **Ablations.** The paper: the full model best. Here, on 15-frame windows at a small
 #   budget: the full refiner among the weakest. *Does not match.*
 # * **Timing.** The paper: five times faster than COLMAP. Here: about fifty. *Matches.*
-# * **Novel views.** Not measured yet.
+# * **Novel views.** The paper: SparsePose's cameras give the best reconstructions, BARF
+#   alone fails. Here: the true cameras give recognisable views and COLMAP's do where it
+#   registers every camera; the learned ones are too far off, below BARF alone. *Partly.*
 #
 # Why, in one sentence each:
 #
@@ -421,6 +464,8 @@ print(f"rot_trans = the report; {pairs} pairs in angles; LSTM step 0 = init, ste
 #   this notebook sets each beside the paper's numbers.
 # * What holds: the learned model always returns cameras, its accuracy grows with C, and it is
 #   far faster than COLMAP.
+# * Novel views (`sparsepose-lite nvs`): better cameras give better few-view reconstructions,
+#   the true ones best; the shipped model's cameras are too far off to help.
 # * What does not: the paper's accuracy (65–80 %) and ranking. Here the classical methods,
 #   on easy synthetic textures, beat the CPU-trained model; the refiner adds nothing; the
 #   ablations rank the other way at a small budget; and the model loses the wide baselines the
