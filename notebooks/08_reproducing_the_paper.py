@@ -528,3 +528,29 @@ if speedup is None:
     print("exercise 2: not attempted yet")
 else:
     check_exercise_2(speedup)
+
+# %% [markdown]
+# **3.** Did the novel-view fit's pose refinement improve the cameras it started from? From
+# `nvs_rows` (section 8), store in `refinement_gain` the mean over sequences, at C = 9, of
+# each method's RRA@15 after refinement minus before (`rra@15_refined` minus `rra@15`), in
+# percentage points: `{method: gain}`. Which starts were close enough to be pulled in?
+
+# %%
+refinement_gain = None  # your result here
+refinement_gain = reference_solution("08", "refinement_gain", refinement_gain, rows=nvs_rows)
+
+
+def check_exercise_3(values):
+    # from records.jsonl, the records nvs.csv was written from
+    records = [r for r in read_jsonl(NVS / "records.jsonl") if r["views"] == 9]
+    assert sorted(values) == sorted({r["method"] for r in records})
+    for m, gain in values.items():
+        mine = [100 * (r["rra@15_refined"] - r["rra@15"]) for r in records if r["method"] == m]
+        assert abs(float(gain) - float(np.mean(mine))) < 1e-3, m
+    print("exercise 3: correct")
+
+
+if refinement_gain is None:
+    print("exercise 3: not attempted yet")
+else:
+    check_exercise_3(refinement_gain)

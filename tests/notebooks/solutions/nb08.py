@@ -21,3 +21,12 @@ def speedup(rows):
         by = {r["method"]: r["seconds"] for r in table}
         out[C] = by["colmap"] / by["sparsepose"]
     return out
+
+
+def refinement_gain(rows):
+    """Exercise 3: per method, the mean RRA@15 gain (points) of the refined cameras at C = 9."""
+    gains = {}
+    for r in rows:
+        if r["views"] == 9:
+            gains.setdefault(r["method"], []).append(100 * (r["rra@15_refined"] - r["rra@15"]))
+    return {m: sum(v) / len(v) for m, v in gains.items()}
