@@ -97,6 +97,7 @@ def _scene(n: int, size: int = 24):
     return torch.stack(images), torch.stack(masks), K, R.float(), t.float()
 
 
+@pytest.mark.slow
 def test_fit_on_true_poses_renders_held_out_views():
     images, masks, K, R, t = _scene(12)
     train, test = list(range(0, 12, 2)), list(range(1, 12, 2))
