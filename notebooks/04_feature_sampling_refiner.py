@@ -446,7 +446,25 @@ plt.show()
 # dominated it, so the refiner's updates stayed at their initial scale (the model card,
 # "The refiner adds nothing here"; `docs/learnability.md`, section 7). Trained alone, with
 # every step supervised, the same refiner does learn to correct short-arc poses; those
-# versions are not the shipped file.
+# versions are not the shipped file. One such run, 150 steps (about 3 minutes on 2 CPU cores)
+# of the refiner alone from the shipped weights, on 6-frame windows of the training
+# categories, from starts perturbed by σ = 20°:
+#
+# ```
+# sparsepose-lite train --preset quick --out runs/refiner_w6 \
+#     --init-from sparsepose_lite/checkpoints/sparsepose-quick.pt \
+#     --set encoder_input=paired --set robust_loss=false --set loss_on_all_steps=true \
+#     --train-only refiner --curriculum 0:6 --lr 1e-3 --steps 150 \
+#     --refine-start perturbed:20:0 --workers 0
+# ```
+#
+# Scored as above (`runs/refiner_w6/model.pt` in place of the shipped file), it takes the
+# median error on the 6-frame sequences from 7.8° to 1.8° from σ = 17.5° (lower on 97 % of
+# them) and from 26.7° to 2.4° from σ = 60° (lower on all of them): the paper's behaviour,
+# with a basin wider than the starts it was trained from. On the whole orbit the same weights
+# take the σ = 17.5° starts from 7.8° to 39°: a refiner trained only where views overlap
+# trusts features that do not match. (Exercise 3 below asks what the shipped one does with
+# more steps.)
 
 # %%
 moves = [abs(float(curves[w, s][-1] - curves[w, s][0])) for w in (6, None) for s in sigmas]
