@@ -65,7 +65,7 @@ from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.model import get_preset, load_model, shipped_checkpoint
 from sparsepose_lite.model.refiner import ball_center_and_radius, sample_ball, sample_features
 from sparsepose_lite.model.start_poses import perturb_poses
-from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle
+from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle, matrix_to_axis_angle
 
 torch.set_num_threads(2)
 torch.manual_seed(0)
@@ -321,9 +321,10 @@ print("start error:", np.round(torch.rad2deg(geodesic_angle(R0[0, 1:], R_true[0,
 # What does `R · ΔR` do to a camera? With `x_cam = R x + t` and `t` kept, the new pose maps
 # `x` to `R (ΔR x) + t`: it is the old camera looking at the world turned by `ΔR`. So the whole
 # camera, its centre `-Rᵀt` and its axes (the rows of `R`), turns by `ΔRᵀ` about the canonical
-# origin, which is camera 0's centre. `t ← t + Δt` then moves it. (`ΔR · R` on the left would
-# instead turn the camera's axes in its own frame.) The check, for the first step's update of
-# view 1:
+# origin, which is camera 0's centre, about `ΔR`'s axis as written in the canonical frame.
+# `t ← t + Δt` then moves it. (`ΔR · R` on the left also turns the whole camera about the
+# canonical origin, but about the axis `Rᵀa` for `ΔR`'s axis `a`: the axis read in the camera's
+# own frame.) The check, for the first step's update of view 1:
 
 # %%
 dR1 = by_hand[0][2][0, 1]
@@ -331,7 +332,9 @@ R_a, t_a = R0[0, 1], t0[0, 1]
 centre_before = camera_centers(R_a, t_a)
 centre_after = camera_centers(R_a @ dR1, t_a)
 assert torch.allclose(centre_after, dR1.T @ centre_before, atol=1e-6)
-assert torch.allclose((R_a @ dR1), (dR1.T @ R_a.T).T, atol=1e-6)  # rows = axes, turned by dR^T
+a1 = matrix_to_axis_angle(dR1)  # on the left: the same turn about the axis R^T a
+centre_left = camera_centers(dR1 @ R_a, t_a)
+assert torch.allclose(centre_left, axis_angle_to_matrix(R_a.T @ a1).T @ centre_before, atol=1e-6)
 print(
     f"centre moved by {float((centre_after - centre_before).norm()):.4f}; "
     f"|c| kept: {float(centre_before.norm()):.4f} -> {float(centre_after.norm()):.4f}"
@@ -521,7 +524,8 @@ else:
 # **2.** The update composes on the right. For view 1 of `R0, t0` (section 5) and the update
 # `ΔR = axis_angle_to_matrix(torch.tensor([0.0, 0.2, 0.0]))`, store in `centre_moves` the
 # distance the camera centre moves, `{"right": ..., "left": ...}`, for `R·ΔR` and for `ΔR·R`
-# (with `t` kept in both). Which of the two keeps the centre's distance to camera 0?
+# (with `t` kept in both). Both keep the centre's distance to camera 0: why? And why do the two
+# moves differ?
 
 # %%
 centre_moves = None  # your result here
