@@ -31,8 +31,9 @@
 # 4. The per-point vector: feature, visibility, and Fourier encodings of the point and the pose.
 # 5. `T_refine`, the LSTM and the update `R ← R·ΔR`: which side it composes on, and what that
 #    does to a world-to-camera pose. Why the points are drawn anew every step.
-# 6. The shipped refiner at work from perturbed true poses: how the error moves over the
-#    steps, where it helps, and where it does not.
+# 6. The shipped refiner at work from perturbed true poses: it barely moves them.
+# 7. A refiner trained to correct poses (a second shipped checkpoint): the error falling over
+#    the steps inside its basin, short arcs, and where it stops helping, the whole orbit.
 #
 # > **Departures from the paper.** The shipped checkpoint (`sparsepose_lite/checkpoints/
 # > MODEL_CARD.md`) is the package's `quick` model, trained in about two CPU hours. Where this
@@ -47,7 +48,7 @@
 # > (section 4). Section 6 starts the refiner from perturbed true poses (`start=` of the
 # > model), which the paper does not do: it always starts from the initial estimate.
 #
-# Everything comes from the installed package; about a minute on a CPU.
+# Everything comes from the installed package; about two minutes of CPU time.
 
 # %%
 import math
@@ -369,18 +370,26 @@ assert float(gap.min()) > 1e-4  # no point is reused
 
 # %%
 sigmas = [10.0, 17.5, 25.0, 40.0, 60.0]
+WINDOWS = {6: "within 6 frames", 15: "within 15 frames", None: "from the whole orbit"}
+batches = {}
+for window in WINDOWS:
+    ds_w = heldout_dataset(5, 4, cfg.image_size, frame_window=window, seed=21)
+    batches[window] = to_model_batch(collate([ds_w[i] for i in range(len(ds_w))]), "cpu")
+batch = batches[6]  # the 6-frame batch (exercise 3)
 
 
-def errors_over_steps(batch, sigma, seed=0):
+def errors_over_steps(batch, sigma, seed=0, net=None):
     """``(T + 1, B)`` median rotation error (degrees) over the free cameras, per step and
-    sequence, from the true poses perturbed by ``sigma`` (``None``: the initial estimate)."""
+    sequence, from the true poses perturbed by ``sigma`` (``None``: the initial estimate), for
+    the model ``net`` (the shipped one unless given)."""
+    net = model if net is None else net
     kw = {}
     if sigma is not None:
         kw["start"] = perturb_poses(
             batch["R"], batch["t"], batch["mask"], sigma, 0.0, torch.Generator().manual_seed(seed)
         )
     with torch.no_grad():
-        out = model(
+        out = net(
             batch["images"],
             batch["K"],
             batch["mask"],
@@ -391,67 +400,56 @@ def errors_over_steps(batch, sigma, seed=0):
     return err[:, :, 1:].median(-1).values
 
 
-curves, lowered = {}, {}
-for window in (6, None):
-    ds_w = heldout_dataset(5, 4, cfg.image_size, frame_window=window, seed=21)
-    batch = to_model_batch(collate([ds_w[i] for i in range(len(ds_w))]), "cpu")
-    for sigma in [None] + sigmas:
-        med = errors_over_steps(batch, sigma)
-        curves[window, sigma] = med.median(-1).values  # (T + 1,) median over the sequences
-        lowered[window, sigma] = float((med[-1] < med[0]).double().mean())
-for window in (6, None):
-    print("views from", "6 frames" if window else "the whole orbit")
-    for sigma in [None] + sigmas:
-        cv = curves[window, sigma]
-        start = "initial estimate" if sigma is None else f"sigma {sigma:4.1f} deg"
-        print(
-            f"  {start:17s}: median error {float(cv[0]):5.2f} -> {float(cv[-1]):5.2f} deg, "
-            f"lowered on {100 * lowered[window, sigma]:3.0f} % of the sequences"
-        )
+def score(net, windows):
+    """Per (window, start): the median over the sequences at each step, and the fraction of
+    sequences whose error is lower after the last step than at the start."""
+    curves, lowered = {}, {}
+    for window in windows:
+        for sigma in [None] + sigmas:
+            med = errors_over_steps(batches[window], sigma, net=net)
+            curves[window, sigma] = med.median(-1).values  # (T + 1,)
+            lowered[window, sigma] = float((med[-1] < med[0]).double().mean())
+    return curves, lowered
 
-# %%
-fig, axs = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
-colors = plt.cm.viridis(np.linspace(0, 0.9, len(sigmas)))
-for ax, window in zip(axs, (6, None), strict=True):
-    for sigma, col in zip(sigmas, colors, strict=True):
-        cv = curves[window, sigma]
-        ax.plot(
-            cv - cv[0], marker="o", color=col, label=f"σ = {sigma:g}° (start {float(cv[0]):.0f}°)"
-        )
-    cv = curves[window, None]
-    ax.plot(
-        cv - cv[0],
-        marker="s",
-        color="tab:red",
-        ls="--",
-        label=f"initial estimate (start {float(cv[0]):.0f}°)",
-    )
-    ax.axhline(0, color="k", lw=0.8)
-    ax.set_title("views within 6 frames" if window else "views from the whole orbit", fontsize=10)
-    ax.set_xlabel("refinement step (0: the start)")
-    ax.set_xticks(range(cfg.refine_steps + 1))
-axs[0].set_ylabel("change of the median\nrotation error (deg)")
-axs[1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
-fig.tight_layout()
-plt.show()
+
+def report(curves, lowered, windows):
+    for window in windows:
+        print("views", WINDOWS[window])
+        for sigma in [None] + sigmas:
+            cv = curves[window, sigma]
+            start = "initial estimate" if sigma is None else f"sigma {sigma:4.1f} deg"
+            print(
+                f"  {start:17s}: median error {float(cv[0]):5.2f} -> {float(cv[-1]):5.2f} deg, "
+                f"lowered on {100 * lowered[window, sigma]:3.0f} % of the sequences"
+            )
+
+
+curves, lowered = score(model, (6, None))
+report(curves, lowered, (6, None))
 
 # %% [markdown]
-# The curves are nearly flat: the paper's refiner removes a large part of the initial error
-# over its steps, and this one moves the median error by tenths of a degree, from every start.
-# On the short arcs it lowers the error on more sequences than it raises it (56–88 %; 88 % from
-# σ = 25°, by so little that the median over the sequences does not change), from 10–25° starts
-# and from 40–60° ones alike: it has no basin that it pulls poses into, it barely moves. On the
-# whole orbit it makes the perturbed starts *worse* on about half of the sequences and raises the
-# median error by up to 2°: there the views share little, and what it reads in one image does
-# not match what it reads in another.
+# The median error moves by tenths of a degree, from every start: the paper's refiner removes
+# a large part of the initial error over its steps, this one barely moves. On the short arcs it
+# lowers the error on more sequences than it raises it, by so little that the median over the
+# sequences hardly changes; on the whole orbit it makes the perturbed starts *worse* on about
+# half of the sequences. In training, the loss on the last step was one of two terms and the
+# initial estimate's term dominated it, so the refiner's updates stayed at their initial scale
+# (the model card, "The refiner adds nothing here"; `docs/learnability.md`, section 7).
+
+# %%
+moves = [abs(float(curves[w, s][-1] - curves[w, s][0])) for w in (6, None) for s in sigmas]
+assert max(moves) < 2.5  # nearly flat from every start
+assert all(curves[None, s][-1] > curves[None, s][0] for s in sigmas[:3])  # worse: whole orbit
+
+# %% [markdown]
+# ## 7. A refiner trained to correct poses
 #
-# Why: in training, the loss on the last step was one of two terms, and the initial estimate
-# dominated it, so the refiner's updates stayed at their initial scale (the model card,
-# "The refiner adds nothing here"; `docs/learnability.md`, section 7). Trained alone, with
-# every step supervised, the same refiner does learn to correct short-arc poses; those
-# versions are not the shipped file. One such run, 150 steps (about 3 minutes on 2 CPU cores)
-# of the refiner alone from the shipped weights, on 6-frame windows of the training
-# categories, from starts perturbed by σ = 20°:
+# The package ships a second checkpoint beside the first, `sparsepose-quick-refiner-w6.pt`
+# (its card: `sparsepose_lite/checkpoints/REFINER_W6_CARD.md`). Its encoder and initializer
+# are the shipped model's, unchanged; only the refiner was trained again, alone, for 150 steps
+# (about a minute of training steps on a CPU), with the loss on every refinement step, from
+# true poses perturbed by σ = 20°, on views from 6 consecutive frames of the training
+# categories:
 #
 # ```
 # sparsepose-lite train --preset quick --out runs/refiner_w6 \
@@ -461,20 +459,54 @@ plt.show()
 #     --refine-start perturbed:20:0 --workers 0
 # ```
 #
-# Scored as above (`runs/refiner_w6/model.pt` in place of the shipped file), it takes the
-# median error on the 6-frame sequences from 7.8° to 1.8° from σ = 17.5° (lower on 97 % of
-# them) and from 26.7° to 2.4° from σ = 60° (lower on all of them): the paper's behaviour,
-# with a basin wider than the starts it was trained from. On the whole orbit the same weights
-# take the σ = 17.5° starts from 7.8° to 39°: a refiner trained only where views overlap
-# trusts features that do not match. (Exercise 3 below asks what the shipped one does with
-# more steps.)
+# > **Departures from the paper.** Besides those of the shipped model (the box at the top),
+# > this refiner was trained apart from the initializer and from perturbed true poses, not end
+# > to end from the initial estimates, and only on short arcs.
+#
+# The same starts as in section 6, on the same sequences, and on views from 15 frames too:
 
 # %%
-moves = [abs(float(curves[w, s][-1] - curves[w, s][0])) for w in (6, None) for s in sigmas]
-assert max(moves) < 2.5  # nearly flat from every start
-short = [lowered[6, s] for s in sigmas[:3]]  # sigma 10-25 deg, short arcs
-assert min(short) > 0.5  # more often lower than higher where the views overlap
-assert all(curves[None, s][-1] > curves[None, s][0] for s in sigmas[:3])  # worse: whole orbit
+refined = load_model(shipped_checkpoint().with_name("sparsepose-quick-refiner-w6.pt")).eval()
+assert refined.cfg.loss_on_all_steps and refined.cfg.refine_steps == cfg.refine_steps
+curves_w6, lowered_w6 = score(refined, WINDOWS)
+report(curves_w6, lowered_w6, WINDOWS)
+
+# %%
+fig, axs = plt.subplots(1, 3, figsize=(11, 3.4), sharey=True)
+colors = plt.cm.viridis(np.linspace(0, 0.9, len(sigmas)))
+for ax, window in zip(axs, WINDOWS, strict=True):
+    for sigma, col in zip(sigmas, colors, strict=True):
+        ax.plot(curves_w6[window, sigma], marker="o", color=col, label=f"σ = {sigma:g}°")
+        if window in (6, None):  # the shipped refiner from the same starts
+            ax.plot(curves[window, sigma], color=col, ls=":", lw=1)
+    ax.plot(curves_w6[window, None], marker="s", color="tab:red", ls="--", label="initial estimate")
+    ax.set_title(f"views {WINDOWS[window]}", fontsize=10)
+    ax.set_xlabel("refinement step (0: the start)")
+    ax.set_xticks(range(cfg.refine_steps + 1))
+axs[0].set_ylabel("median rotation error (deg)")
+axs[0].text(0.03, 0.97, "dotted: the shipped refiner", transform=axs[0].transAxes, va="top")
+axs[2].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# On the short arcs this refiner does what the paper's does: the error falls over the steps,
+# most of it in the first two. From the 10–25° starts it was trained for, the median error
+# falls from 4–11° to about 2°, lower on 91–100 % of the sequences, and from starts wider than
+# those (σ = 40–60°, medians of 18–27°) it still reaches 2–2.5°: its basin on short arcs is
+# wider than its training starts. Wherever it starts it settles near the same error, about 2°
+# on 6-frame arcs and 3.5–5° on 15-frame ones, so from the initial estimate, already at 1.8° and
+# 3.4°, it gains nothing: it raises both a little. On 15-frame arcs it lowers the error of
+# 59–97 % of the sequences, more the farther the start. On the whole orbit it fails: from
+# every start it drives the error to 37–45°. Trained only where the views overlap, it trusts
+# feature matches that on the whole orbit are not there: the whole orbit is outside its basin.
+
+# %%
+for s in sigmas:  # 6-frame arcs: lower on at least 80 % of the sequences, from every start
+    assert lowered_w6[6, s] >= 0.8, (s, lowered_w6[6, s])
+    assert curves_w6[6, s][-1] < 3.0  # it settles near 2 deg
+assert curves_w6[6, None][-1] > curves_w6[6, None][0]  # no gain from the initial estimate
+assert all(curves_w6[None, s][-1] > 30.0 for s in sigmas)  # the whole orbit: outside its basin
 
 # %% [markdown]
 # ## Summary
@@ -488,10 +520,11 @@ assert all(curves[None, s][-1] > curves[None, s][0] for s in sigmas[:3])  # wors
 #   LSTM with state across the steps gives `ΔR`, `Δt`.
 # * `R ← R·ΔR` composes on the right: for a world-to-camera `R` it turns the camera, centre and
 #   axes together, about the canonical origin by `ΔRᵀ`.
-# * The shipped refiner barely moves. Where the views overlap it lowers the error of most
-#   sequences by tenths of a degree, from the initial estimate and from 10–60° perturbations
-#   alike; on the whole orbit it makes perturbed starts worse, by up to 2°. A refiner that
-#   corrects poses has to be trained for it (the model card; `docs/learnability.md`, section 7).
+# * The shipped model's refiner barely moves: tenths of a degree, from every start.
+# * The companion refiner `sparsepose-quick-refiner-w6.pt`, trained alone with the loss on every
+#   step, corrects perturbed poses on short arcs, most of it in the first step, from 10–25° and
+#   from wider starts too; on the whole orbit it makes them worse. A refiner works inside the
+#   basin it was trained for.
 #
 # ## Exercises
 #
@@ -548,8 +581,8 @@ else:
 
 # %% [markdown]
 # **3.** The model was trained with T = 4 steps, but nothing stops it from running more. Run
-# the refiner for 12 steps on the 6-frame batch of section 6 (the last `batch` with
-# `window=6`: `heldout_dataset(5, 4, 64, frame_window=6, seed=21)`), from the starts of
+# the refiner for 12 steps on the 6-frame batch of section 6 (`batch`, that is
+# `heldout_dataset(5, 4, 64, frame_window=6, seed=21)`), from the starts of
 # `errors_over_steps(batch, 17.5)`: set `model.refiner.cfg = cfg.replace(refine_steps=12)`,
 # and restore `model.refiner.cfg = cfg` after. Store in `long_run` the 13 medians over the
 # sequences (step 0 is the start) as a list of floats. Does the error keep falling?
