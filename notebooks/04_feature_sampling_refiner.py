@@ -20,7 +20,8 @@
 # draws 3D points in a ball where the cameras look, projects them into every image, reads the
 # image features there and lets a transformer and an LSTM turn what it read into a small pose
 # update. This notebook builds one step from the package's pieces, checks each piece by hand,
-# and then measures what the shipped model's refiner does with it.
+# and then measures what the shipped model's refiner does with it, and what a refiner trained
+# to correct poses does.
 #
 # **What you will learn**
 #
