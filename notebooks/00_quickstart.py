@@ -269,7 +269,9 @@ assert np.allclose(
 # * `01_pose_parametrization`: rotations, quaternions, 6D, the geodesic distance, the
 #   canonical frame, camera conventions;
 # * `02_synthetic_scenes`: the synthetic world, its renderer and orbits, the CO3D format;
-# * `03` and `04`: the model's two stages, the initial estimate and the refiner;
+# * `03_coarse_regression`: the initial estimate piece by piece, with every shape, trained
+#   live in two CPU minutes against the floors, and what it gets wrong as the views spread;
+# * `04`: the second stage, the refiner;
 # * `05_losses`: rotation residuals, Barron's robust loss, the loss SparsePose trains with;
 # * `06_evaluation_and_baselines`: RRA, CC and t by hand, the floors, COLMAP and OpenCV;
 # * `07_shipped_model_and_synchronisation`: what the shipped model can and cannot do, and
