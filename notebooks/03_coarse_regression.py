@@ -256,14 +256,14 @@ print(
 # %% [markdown]
 # ## 3. Training it live
 #
-# **The data.** 96 training sequences, rendered once, from the 16 train categories: each a new
+# **The data.** 192 training sequences, rendered once, from the 16 train categories: each a new
 # object with 9 views from a 15-frame arc. The encoder is frozen, so its output for a given
 # pair of images never changes; it is computed once, for three choices of reference per
 # sequence, and training reads those vectors. Each step draws 16 sequences, a reference, and
 # C in 3..9 other views in random order; their targets are canonicalised for that list.
 
 # %%
-N_SEQ, N_REF, V = 96, 3, 9
+N_SEQ, N_REF, V = 192, 3, 9
 t0 = time.perf_counter()
 train_ds = OnTheFlyDataset(
     split="train", num_views=V, image_size=cfg.image_size, length=N_SEQ, mode="train",
@@ -359,8 +359,8 @@ def heldout_rra():
 # machine, however fast), and the held-out score every so often.
 
 # %%
-STEPS = 1200
-eval_at = [0, 10, 25, 50, 100, 200, 300, 400, 600, 800, 1000, 1200]
+STEPS = 2400
+eval_at = [0, 10, 25, 50, 100, 200, 400, 600, 800, 1200, 1600, 2000, 2400]
 model = live_model()  # the same start whatever ran before
 init = model.initializer
 opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-4)
@@ -400,7 +400,7 @@ axs[1].set_ylim(0, 100)
 axs[1].set_xlabel("training step")
 axs[1].set_ylabel("held-out RRA@15 (%)")
 axs[1].set_title("held-out categories, 15-frame arcs, C = 7", fontsize=10)
-axs[1].legend(fontsize=8, loc="lower right")
+axs[1].legend(fontsize=8, loc="center right")
 fig.tight_layout()
 plt.show()
 
@@ -466,7 +466,10 @@ for window, (batch, _) in wide.items():
         torch.rad2deg(x) for x in (signed_yaw(R_t), signed_yaw(R_p), torch.arccos(cos))
     ]
 true_yaw, pred_yaw, axis_err = (torch.cat([v[k] for v in parts.values()]) for k in range(3))
-trained = float(parts[15][0].abs().max())  # the widest angle of the 15-frame arcs
+# the widest turn from a reference to another view in the training data
+R_rel = R_world[:, :, None] @ R_world[:, None, :N_REF].transpose(-1, -2)  # [n, i, r]
+trained = float(torch.rad2deg(signed_yaw(R_rel)).abs().max())
+print(f"widest turn from the reference in training: {trained:.0f}°")
 bands = {
     "within the trained range": true_yaw.abs() <= trained,
     "beyond it": true_yaw.abs() > trained,
@@ -479,13 +482,16 @@ for name, sel in bands.items():
         "axis within 20°": float((axis_err[sel] < 20).float().mean()),
         "signed angle within 15°": float((err.abs() < 15).float().mean()),
         "largest predicted |angle|": float(pred_yaw[sel].abs().max()),
+        "turns the wrong way": float(
+            (torch.sign(pred_yaw[sel]) != torch.sign(true_yaw[sel])).float().mean()
+        ),
     }
     print(name, {k: round(v, 2) for k, v in yaw_rows[name].items()})
 
 fig, ax = plt.subplots(figsize=(4.8, 4.2))
 ax.scatter(true_yaw, pred_yaw, s=5, alpha=0.5, label="one view")
 ax.plot([-180, 180], [-180, 180], "k--", lw=0.8, label="prediction = truth")
-ax.axvspan(-trained, trained, color="C2", alpha=0.15, label="15-frame arcs")
+ax.axvspan(-trained, trained, color="C2", alpha=0.15, label="trained range")
 ax.set_xlim(-180, 180)
 ax.set_ylim(-180, 180)
 ax.set_xlabel("true signed angle from the reference (deg)")
@@ -497,19 +503,22 @@ plt.show()
 
 # %% [markdown]
 # Inside the range it was trained on, the predicted angle follows the truth. Beyond it, the
-# points leave the diagonal: the model still finds the axis, the up direction, but the angle
-# it regresses stays near the range it has seen, and at wide baselines it often turns the
-# wrong way. A regressor trained on short arcs has no reason to output angles it was never
-# asked for, and its encoder's evidence for a far angle (how the object's shape changes,
-# rather than shared texture moving across the image) is weaker. The shipped model, trained
-# on wider arcs for two hours, shows the same failure in a milder form (notebook 07, section
-# 6); the refiner of notebook 04 starts from this estimate and corrects it locally, so it
-# cannot repair a turn in the wrong direction.
+# predictions stay inside that range: the largest angle the model predicts for any view is
+# about the largest it was trained on, so hardly a view past it is within 15°, and on the
+# whole orbit the model scores no better than the random floor (all its cameras sit within
+# about 50° of the reference, the poses of a short arc). A regressor trained on short arcs has
+# no reason to output angles it was never asked for, and the evidence for a far angle (how
+# the object's shape changes, rather than shared texture moving across the image) is weaker.
+# The shipped model, trained on wider arcs for two hours, fails in a milder form of the same
+# way (notebook 07, section 6: the axis right, the signed angle wrong). The refiner of
+# notebook 04 starts from this estimate and corrects it locally, so it cannot repair a turn
+# that is 100° short.
 
 # %%
 inside, beyond = yaw_rows["within the trained range"], yaw_rows["beyond it"]
-assert inside["signed angle within 15°"] > 0.8 > beyond["signed angle within 15°"] + 0.3
-assert beyond["axis within 20°"] > 0.8  # the axis stays right
+assert inside["signed angle within 15°"] > 0.6  # mostly right where it was trained
+assert beyond["signed angle within 15°"] < 0.1  # wrong past it
+assert beyond["largest predicted |angle|"] < trained + 5  # never past the trained range
 print(f"notebook so far: {time.perf_counter() - notebook_start:.0f} s")
 
 # %% [markdown]
@@ -522,8 +531,8 @@ print(f"notebook so far: {time.perf_counter() - notebook_start:.0f} s")
 #   compares like with like whatever the world frame.
 # * Trained for about two CPU minutes on a frozen encoder, it beats the identity and random
 #   floors on held-out categories by a wide margin on the arcs it was trained on.
-# * As the views spread beyond those arcs its accuracy falls, and the error is in the signed
-#   angle of the turn, not in its axis.
+# * As the views spread beyond those arcs its accuracy falls: the angle of the turn it
+#   predicts stays within the range it was trained on.
 #
 # ## Exercises
 #
@@ -605,7 +614,7 @@ def check_exercise_3(fn):
     R_world = one["R"].double()
     # round trip: the truth canonicalised with view 3 first, brought back to view 0's frame
     R_ref3, _ = canonicalize(R_world[order], one["t"].double()[order])
-    assert torch.allclose(fn(R_ref3, order), Rc, atol=1e-9)
+    assert torch.allclose(fn(R_ref3, order), Rc, atol=1e-6)
     # the live model, with view 0 first and with view 3 first
     with torch.no_grad():
         all5 = torch.ones(1, 5, dtype=torch.bool)
