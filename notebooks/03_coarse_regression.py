@@ -42,11 +42,13 @@
 # > (`robust_loss=False`); the refiner samples P = 64 points over T = 4 steps (the paper: 1,000
 # > points, 10 steps; the refiner is not used in this notebook); and the translation head's
 # > output is read as an offset from the camera that looks at the canonical centre
-# > (`init_translation="look_at"`, section 1). The live model reuses the shipped checkpoint's
-# > encoder, frozen (the paper freezes DINO, which was pretrained elsewhere); only `T_init`,
-# > the index embedding and the heads are trained here, and only on short arcs.
+# > (`init_translation="look_at"`, section 1). `T_init` is also smaller than the paper's (2
+# > layers of width 256; the paper's table: 4 of 768, DINO's width). The live model reuses
+# > the shipped checkpoint's encoder, frozen (the paper freezes DINO, which was pretrained
+# > elsewhere); only `T_init`, the index embedding and the heads are trained here, and only
+# > on short arcs.
 #
-# Everything comes from the installed package; about three minutes on a 2-core CPU.
+# Everything comes from the installed package; about two minutes on a 2-core CPU.
 
 # %%
 import math
@@ -68,7 +70,7 @@ from sparsepose_lite.data.heldout import heldout_dataset
 from sparsepose_lite.evaluation import heldout_metrics
 from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
-from sparsepose_lite.model import SparsePose, load_model, shipped_checkpoint
+from sparsepose_lite.model import SparsePose, get_preset, load_model, shipped_checkpoint
 from sparsepose_lite.model.initializer import free_cameras
 from sparsepose_lite.rotations import (
     geodesic_angle,
@@ -103,6 +105,17 @@ print(
 assert (ship_cfg.encoder, ship_cfg.image_size, ship_cfg.encoder_input) == ("cnn", 64, "paired")
 assert (ship_cfg.robust_loss, ship_cfg.n_points, ship_cfg.refine_steps) == (False, 64, 4)
 assert ship_cfg.init_translation == "look_at"  # the departures box, read from the config
+paper = get_preset("paper")
+print(
+    f"T_init: {ship_cfg.init_layers} layers of width {ship_cfg.init_dim} "
+    f"(the paper's table: {paper.init_layers} of {paper.init_dim})"
+)
+assert (ship_cfg.init_layers, ship_cfg.init_dim, paper.init_layers, paper.init_dim) == (
+    2,
+    256,
+    4,
+    768,
+)
 
 cfg = ship_cfg.replace(init_only=True, freeze_encoder=True)
 # the init-only encoder has no feature-map head (nothing samples the map)
@@ -405,8 +418,8 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# Before training, the heads predict rotations near the identity, so the model scores the
-# identity floor. Within a few hundred steps it is far above both floors, on categories it
+# Before training, the heads predict rotations near the identity, so the model scores about
+# the identity floor. Within a few hundred steps it is far above both floors, on categories it
 # never saw. The frozen encoder does much of the work: it was trained, with the shipped
 # model's own initializer, to put the relative pose of each view into its global vector, and
 # what is learned here is to read it out.
@@ -506,7 +519,7 @@ plt.show()
 # predictions stay inside that range: the largest angle the model predicts for any view is
 # about the largest it was trained on, so hardly a view past it is within 15°, and on the
 # whole orbit the model scores no better than the random floor (all its cameras sit within
-# about 50° of the reference, the poses of a short arc). A regressor trained on short arcs has
+# about 60° of the reference, the poses of a short arc). A regressor trained on short arcs has
 # no reason to output angles it was never asked for, and the evidence for a far angle (how
 # the object's shape changes, rather than shared texture moving across the image) is weaker.
 # The shipped model, trained on wider arcs for two hours, fails in a milder form of the same
