@@ -413,7 +413,7 @@ axs[1].set_ylim(0, 100)
 axs[1].set_xlabel("training step")
 axs[1].set_ylabel("held-out RRA@15 (%)")
 axs[1].set_title("held-out categories, 15-frame arcs, C = 7", fontsize=10)
-axs[1].legend(fontsize=8, loc="center right")
+axs[1].legend(fontsize=8, loc="lower right", bbox_to_anchor=(1.0, 0.1))
 fig.tight_layout()
 plt.show()
 
