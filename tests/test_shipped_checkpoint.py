@@ -43,3 +43,24 @@ def test_synchronising_the_reference_passes_beats_one_pass_on_the_whole_orbit():
     res = evaluate_model(model, cfg, "cpu", synchronise=True)
     # docs/learnability.md section 10: 18.1 -> 29.1 % at C = 9 (64 sequences); here 24
     assert res["sync_rra@15"] > res["rra@15"] + 0.04, (res["sync_rra@15"], res["rra@15"])
+
+
+@pytest.mark.skipif(not CKPT.exists(), reason="no shipped checkpoint")
+def test_the_shipped_search_stage_beats_the_regression_on_the_whole_orbit():
+    """The model card's search rows: the search's poses well above the regression's on full
+    frames of held-out whole-orbit sequences (full protocol: 52.6 against 14.3 % at C = 5)."""
+    from sparsepose_lite.evaluation import heldout_metrics
+    from sparsepose_lite.evaluation.heldout import search_pose_sets
+
+    model = load_model(CKPT)
+    assert model.search is not None and state_has_view_head_recipe()
+    search = heldout_metrics(
+        search_pose_sets(model, refine=False), (5,), 1, image_size=64, full_frames=True
+    )
+    regression = heldout_metrics(model, (5,), 1)
+    assert search["init_rra@15"] > regression["rra@15"] + 0.15, (search, regression)
+
+
+def state_has_view_head_recipe() -> bool:
+    state = torch.load(CKPT, weights_only=True)
+    return state["view_head_step"] > 0 and "steps" in state["view_head_config"]

@@ -38,6 +38,7 @@ _LAZY = {
     "AdaptiveRobustLoss": "losses",
     "general_robust_loss": "losses",
     "load_model": "inference",
+    "has_search_stage": "inference",
     "save_model": "inference",
     "model_checkpoint": "inference",
     "predict_poses": "inference",

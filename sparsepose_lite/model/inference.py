@@ -147,6 +147,12 @@ def load_model(
     return model.to(map_location).eval()
 
 
+def has_search_stage(path: str | os.PathLike) -> bool:
+    """Whether the checkpoint at ``path`` holds a ground yaw search stage (the methods
+    ``search`` and ``sparsepose-search`` need one; ``train --stage view-head`` adds it)."""
+    return load_model(path).search is not None
+
+
 #: Float images with values past these are refused: they are not in [0, 1] (0..255, or
 #: normalized by a mean and std); values just outside, from resampling, are clamped.
 FLOAT_RANGE = (-0.5, 1.5)

@@ -8,7 +8,7 @@ from pathlib import Path
 from ..evaluation.cli import add_run_options, apply_run_options, parse_methods, parse_views
 
 #: = run.DEFAULT_METHODS (spelled out: no torch import for --help).
-DEFAULT_METHODS = "gt,identity,init,sparsepose-sync,opencv,colmap"
+DEFAULT_METHODS = "gt,identity,init,sparsepose-sync,search,sparsepose-search,opencv,colmap"
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -22,7 +22,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--methods",
         nargs="+",
         default=[DEFAULT_METHODS],
-        help=f"starting cameras: gt (the truth) and pose methods (default: {DEFAULT_METHODS})",
+        help=f"starting cameras: gt (the truth) and pose methods (default: {DEFAULT_METHODS}; "
+        "the search methods left out where the checkpoint has no search stage)",
     )
     parser.add_argument(
         "--sequences",
@@ -62,9 +63,16 @@ def main(args: argparse.Namespace) -> int:
     from .run import CSV, FIGURE, novel_views
 
     settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)
+    methods = parse_methods(args.methods)
+    if args.methods == [DEFAULT_METHODS]:
+        from ..model import has_search_stage, shipped_checkpoint
+
+        if not has_search_stage(args.checkpoint or shipped_checkpoint()):
+            methods = [m for m in methods if m not in ("search", "sparsepose-search")]
+            print("nvs: the checkpoint has no search stage: search, sparsepose-search left out")
     records = novel_views(
         args.data,
-        parse_methods(args.methods),
+        methods,
         parse_views(args.views),
         args.sequences,
         args.out,

@@ -28,7 +28,9 @@ from .fit import FitSettings, align_similarity, fit_field, render_views, white_b
 CONFIG, RECORDS, CSV, FIGURE = "nvs.json", "records.jsonl", "nvs.csv", "nvs.png"
 #: ``gt`` is the true cameras of the inputs (the upper bound); the others are registry names.
 GROUND_TRUTH = "gt"
-DEFAULT_METHODS = ["gt", "identity", "init", "sparsepose-sync", "opencv", "colmap"]
+DEFAULT_METHODS = [
+    "gt", "identity", "init", "sparsepose-sync", "search", "sparsepose-search", "opencv", "colmap"
+]  # fmt: skip
 CSV_COLUMNS = (
     "method", "views", "category", "sequence", "psnr", "ssim", "seconds", "fit_steps",
     "registered", "rra@15", "cc@0.2", "t@0.2", "rra@15_refined", "cc@0.2_refined",

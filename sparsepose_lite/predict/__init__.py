@@ -39,7 +39,9 @@ from __future__ import annotations
 from .._lazy import lazy_exports
 from .cli import configure_parser, main
 
-#: The method ``predict`` uses unless told otherwise: the package's best learned method.
+#: The method ``predict`` uses unless told otherwise: the package's best learned method that
+#: assumes nothing of the scene (``search`` scores higher on the synthetic world, but needs the
+#: ground around the object in view and has not been measured on photos).
 DEFAULT_METHOD = "sparsepose-sync"
 
 _LAZY = {

@@ -18,7 +18,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--method",
         default=DEFAULT_METHOD,
-        help=f"any pose method of evaluate (default: {DEFAULT_METHOD}, the best learned one); "
+        help=f"any pose method of evaluate (default: {DEFAULT_METHOD}, the best learned one that "
+        "assumes nothing of the scene); "
         "e.g. colmap or opencv to compare",
     )
     focal = parser.add_mutually_exclusive_group()

@@ -21,9 +21,9 @@ def without_absent_stages(plan: Plan) -> Plan:
     wanted = [m for m in plan.methods if m in SEARCH_METHODS]
     if not wanted:
         return plan
-    from ..model import load_model
+    from ..model import has_search_stage
 
-    if load_model(plan.checkpoint).search is not None:
+    if has_search_stage(plan.checkpoint):
         return plan
     why = (
         f"{', '.join(wanted)}: {plan.checkpoint} has no search stage "
