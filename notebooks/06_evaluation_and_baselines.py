@@ -412,12 +412,16 @@ for method_name in methods:
 #
 # > The learned rows come from the shipped checkpoint, which departs from the paper's model:
 # > paired input, the robust loss off, a 64-pixel CNN instead of DINO, P = 64 points and
-# > T = 4 steps, and the initial translation as an offset (notebook 00 lists each).
+# > T = 4 steps, and the initial translation as an offset (notebook 00 lists each). The
+# > `search` row departs further: its initial poses come from the ground yaw search
+# > (`sparsepose_lite.search`), not from the regression.
 
 # %%
 summary = json.loads((REPO / "results/full/eval/summary.json").read_text())["results"]
 shown = [
-    m for m in ("identity", "colmap", "opencv", "sparsepose", "sparsepose-sync") if m in summary
+    m
+    for m in ("identity", "colmap", "opencv", "sparsepose", "sparsepose-sync", "search")
+    if m in summary
 ]
 views_full = sorted(int(c) for c in summary[shown[0]])
 print("RRA@15 (%), and the cameras registered (%) in brackets")
@@ -444,9 +448,11 @@ for name in ("colmap", "opencv"):
 # they register they mostly get right: a pair can only be right if both of its cameras are
 # registered, so RRA@15 stays below the registered share, and COLMAP's almost reaches it. On
 # these synthetic scenes, with exact intrinsics and well-textured objects, that is enough for
-# OpenCV to score above the shipped model at every C, and COLMAP from C = 5 or 6 on. The
-# paper's claim that SparsePose beats them is *not* reproduced by this package's CPU-trained
-# model yet; notebook 08 sets every figure of the paper beside ours.
+# OpenCV to score above the shipped model's regression (`sparsepose`) at every C, and COLMAP
+# from C = 5 or 6 on. The paper's claim that SparsePose beats them is *not* reproduced by this
+# package's CPU-trained regression; the `search` row, a departure that reads each view's yaw
+# from the ground it sees, is ahead of both up to C = 8. Notebook 08 sets every figure of the
+# paper beside ours.
 
 # %%
 for name in ("colmap", "opencv"):
@@ -467,7 +473,7 @@ for name in ("colmap", "opencv"):
 # * The floors (`identity`, `random`) are reported beside every method.
 # * COLMAP and OpenCV recover dense views. On sparse wide-baseline views they often fail to
 #   register cameras, but what they register is mostly right: on the full protocol OpenCV
-#   scores above the shipped model at every C.
+#   scores above the shipped model's regression at every C (not above its search stage).
 #
 # ## Exercises
 #

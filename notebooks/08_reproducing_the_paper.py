@@ -64,7 +64,10 @@ PROTOCOLS = {"quick": REPO / "results", "full": REPO / "results/full"}
 # > points and T = 4 steps instead of 1,000 and 10, and the initial translation read as an
 # > offset from a camera looking at the canonical centre. It was trained for about two hours
 # > on a 2-core CPU, on a synthetic world instead of CO3D. Notebook 00 checks each departure
-# > against the checkpoint's config; the model card says how it was trained.
+# > against the checkpoint's config; the model card says how it was trained. Two methods
+# > depart further: `search` finds the initial poses from the ground each view sees instead of
+# > the regression (the checkpoint's search stage, `sparsepose_lite.search`), and
+# > `sparsepose-search` runs SparsePose's refiner from them.
 
 # %% [markdown]
 # ## 1. The protocols
@@ -90,7 +93,7 @@ for name, folder in PROTOCOLS.items():
     print(f"{name:5s}: {', '.join(summary['methods'])}\n       C = {views}, {per_c} per C")
 
 
-def learned(method):
+def learned_method(method):
     """Whether a method is learned (needs a checkpoint); classical ones may be uninstalled."""
     try:
         return method_info(method).needs_checkpoint
@@ -100,8 +103,8 @@ def learned(method):
 
 full = runs["full"]
 methods = full["summary"]["methods"]
-ours = [m for m in methods if learned(m)]
-classical = [m for m in methods if m not in fg.FLOORS and not learned(m)]
+ours = [m for m in methods if learned_method(m)]
+classical = [m for m in methods if m not in fg.FLOORS and not learned_method(m)]
 print("learned:", ours, " classical:", classical, " floors:", list(fg.FLOORS))
 
 # %% [markdown]
@@ -162,12 +165,14 @@ for m in methods:
 # %% [markdown]
 # **What it showed when this was written.** The classical methods are not at 20–40 %: on these
 # textured synthetic objects with exact intrinsics, OpenCV reaches 19–66 % RRA@15 and COLMAP
-# 2–51 %, rising steeply with C, as more views give more matches. The shipped model stays at
-# 9–17 % (one pass; 8–30 % synchronised): above both floors at every C and above COLMAP at C
-# = 3 and 4, but below OpenCV everywhere. The paper's ranking is *not* reproduced. The model's
-# accuracy does grow with C, more slowly than the paper's. Why: the departures above, about
-# two hours of training on two CPU cores against the paper's three days on two GPUs, and,
-# most likely, a world whose textures make feature matching easier than CO3D's real objects.
+# 2–51 %, rising steeply with C, as more views give more matches. The paper's method as built
+# here, the regression and its refiner, stays at 9–17 % (one pass; 8–30 % synchronised): above
+# both floors at every C, below OpenCV everywhere. Why: the departures above, about two hours
+# of training on two CPU cores against the paper's three days on two GPUs, and, most likely,
+# a world whose textures make feature matching easier than CO3D's real objects. The ground
+# yaw search reaches 45–58 %, ahead of every classical method up to C = 8 and behind OpenCV at
+# C = 9: the paper's ranking holds for it at small C, but it is not the paper's method, and
+# still short of the paper's 65–80 %. Every learned method's accuracy grows with C.
 #
 # **The supplementary thresholds.** The paper's appendix repeats the figure at 10° and 30°.
 # Ours:
@@ -180,10 +185,11 @@ for th in ("rra@10", "rra@15", "rra@30"):
     print(f"best method per C = {views}, {th.upper()}: {leaders}")
 
 # %% [markdown]
-# When this was written, OpenCV led at every C at 10° and 15°, but at 30° the synchronised
-# model led up to C = 7: its errors are often between 15° and 30°, while a classical method is
-# either right or unregistered (its RRA barely moves between the thresholds). So the ranking
-# depends on the threshold, and the paper's claim that it does not is not reproduced either.
+# When this was written, the search led at every C at 30°, up to C = 8 at 15° and up to C = 6
+# at 10°, and OpenCV led the rest: the search's errors are often between 10° and 30° (its
+# gravity and foot come from one 64-pixel frame), while a classical method is either right or
+# unregistered (its RRA barely moves between the thresholds). So the ranking depends on the
+# threshold at large C, where the paper says it does not.
 
 # %% [markdown]
 # ## 3. The cameras from above (the paper's qualitative figure)
@@ -206,7 +212,7 @@ print({m: int(np.sum(f)) for m, f in failed.items()})
 
 # %% [markdown]
 # Matches: the learned methods never fail to return cameras, where COLMAP often registers
-# fewer than three. Does not match: where the learned methods return cameras far from the
+# fewer than three. Does not match for the regression: where it returns cameras far from the
 # truth, a classical method that registers is usually close to it.
 
 # %% [markdown]
@@ -310,10 +316,13 @@ else:
     print("no angles table in results/full/figures")
 
 # %% [markdown]
-# Does not match: past 60° the classical methods keep 28–50 % of the pairs, the learned ones
-# fall under 25 %. The model is right on close pairs and loses the wide ones: the opposite
-# of the paper's argument. Notebook 07 shows what goes wrong there: the axis of the relative
-# rotation is right, its angle is not.
+# For the regression, this does not match: past 60° the classical methods keep 28–50 % of the
+# pairs, the regression under 25 %. It is right on close pairs and loses the wide ones, the
+# opposite of the paper's argument; notebook 07 shows what goes wrong there (the axis of the
+# relative rotation is right, its angle is not). The search keeps 43–56 % of the pairs past
+# 60°, more than any classical method at every angle past 20°: a prior (here, the ground
+# and gravity) does hold where matching fails, as the paper argues, but it is a built-in
+# prior about this world, not one learned from images.
 
 # %% [markdown]
 # ## 8. Novel views from the predicted cameras (the paper's reconstruction figures)
@@ -347,21 +356,24 @@ display(Image(filename=str(NVS / "nvs.png"), width=760))
 
 # %% [markdown]
 # What the numbers say (they were 19.7 dB for `gt` at C = 9, 9.3 for `init`, 8.8 for
-# `sparsepose-sync`, 10.3 for `identity` and 14.6 for COLMAP when this was written):
+# `sparsepose-sync`, 11.7 for `search`, 12.0 for `sparsepose-search`, 10.3 for `identity` and
+# 14.6 for COLMAP when this was written):
 #
 # * **Better cameras give better views.** The true cameras give a recognisable object, and
 #   more of them a better one (C = 3 to 9). COLMAP, where it registers every camera (the
 #   couch), is as good as the truth. *Matches the paper's claim.*
-# * **SparsePose best.** *Does not match.* The learned starts score below `identity`: their
-#   cameras are wrong by tens of degrees (the accuracy of section 2), too far for pose
+# * **SparsePose best.** *Does not match.* The regression's starts score below `identity`:
+#   their cameras are wrong by tens of degrees (the accuracy of section 2), too far for pose
 #   refinement to pull in, and a grid fit to inconsistent cameras renders fragments, which
-#   score lower than the empty white image that `identity`'s collapsed field renders.
+#   score lower than the empty white image that `identity`'s collapsed field renders. The
+#   search's starts give recognisable renders on some sequences, 1.7 dB above `identity`
+#   but far below the truth: a few-view fit needs cameras within a few degrees.
 
 # %%
 best_C = max(nvs_views)
 assert max(nvs_psnr, key=lambda m: nvs_psnr[m][best_C]) == "gt"
 assert nvs_psnr["gt"][best_C] > nvs_psnr["gt"][min(nvs_views)]
-learned = [m for m in nvs_psnr if m in ("init", "sparsepose", "sparsepose-sync")]
+learned = [m for m in nvs_psnr if learned_method(m)]
 gap = nvs_psnr["gt"][best_C] - max(nvs_psnr[m][best_C] for m in learned)
 print(f"C = {best_C}: the truth leads; the best learned start is {gap:.1f} dB below it")
 
@@ -370,11 +382,12 @@ print(f"C = {best_C}: the truth leads; the best learned start is {gap:.1f} dB be
 #
 # Figure by figure, the paper's claim, and what the full protocol showed when this was written:
 #
-# * **Accuracy against C.** The paper: SparsePose 65–80 %, SfM 20–40 %. Here: the model
-#   9–17 % (8–30 % synchronised), OpenCV 19–66 %, COLMAP 2–51 %. *Does not match.*
+# * **Accuracy against C.** The paper: SparsePose 65–80 %, SfM 20–40 %. Here: the regression
+#   9–17 % (8–30 % synchronised), the search 45–58 %, OpenCV 19–66 %, COLMAP 2–51 %. *Does
+#   not match* for the paper's method; the search, a departure, leads up to C = 8.
 # * **Accuracy grows with C.** Here too, more slowly. *Matches.*
-# * **Other thresholds.** The paper: the same ranking. Here: at 30° the synchronised model
-#   leads at small C. *Partly.*
+# * **Other thresholds.** The paper: the same ranking. Here: at 10° OpenCV overtakes the
+#   search from C = 7 on, at 30° it never does. *Partly.*
 # * **Cameras from above.** The paper: learned cameras close to the truth where SfM fails.
 #   Here: the learned methods never fail but are often far; SfM fails often, and is close
 #   when it does not. *Partly.*
@@ -385,13 +398,14 @@ print(f"C = {best_C}: the truth leads; the best learned start is {gap:.1f} dB be
 # * **Timing.** The paper: five times faster than COLMAP. Here: about fifty. *Matches.*
 # * **Novel views.** The paper: SparsePose's cameras give the best reconstructions, BARF
 #   alone fails. Here: the true cameras give recognisable views and COLMAP's do where it
-#   registers every camera; the learned ones are too far off, below BARF alone. *Partly.*
+#   registers every camera; the regression's are too far off, below BARF alone, and the
+#   search's are 1.7 dB above it. *Partly.*
 #
 # Why, in one sentence each:
 #
-# * **Budget.** Two CPU hours against three GPU days: the model has learned short and medium
-#   baselines (98 % and 89 % RRA@15 within 11–22° and 27–54° arcs, model card), not the whole
-#   orbit.
+# * **Budget.** Two CPU hours against three GPU days: the regression has learned short and
+#   medium baselines (98 % and 89 % RRA@15 within 11–22° and 27–54° arcs, model card), not the
+#   whole orbit; the search reads the wide ones from the ground instead.
 # * **Design.** The departures above were made to learn anything at that budget; DINO features
 #   at 224 pixels, the paper's encoder, are what the wide baselines most likely need
 #   (`docs/gpu.md` shows how to train with them).
@@ -462,14 +476,15 @@ print(f"rot_trans = the report; {pairs} pairs in angles; LSTM step 0 = init, ste
 #
 # * The paper's figures are regenerated by `sparsepose-lite figures` from any evaluation;
 #   this notebook sets each beside the paper's numbers.
-# * What holds: the learned model always returns cameras, its accuracy grows with C, and it is
-#   far faster than COLMAP.
+# * What holds: the learned methods always return cameras, their accuracy grows with C, and
+#   they are far faster than COLMAP. With the ground yaw search (a departure), the learned
+#   cameras beat the classical ones up to C = 8, at the wide baselines too.
 # * Novel views (`sparsepose-lite nvs`): better cameras give better few-view reconstructions,
-#   the true ones best; the shipped model's cameras are too far off to help.
-# * What does not: the paper's accuracy (65–80 %) and ranking. Here the classical methods,
-#   on easy synthetic textures, beat the CPU-trained model; the refiner adds nothing; the
-#   ablations rank the other way at a small budget; and the model loses the wide baselines the
-#   paper is about.
+#   the true ones best; the learned cameras are too far off to come close.
+# * What does not: the paper's accuracy (65–80 %), and its ranking for the paper's own
+#   method. Here the classical methods, on easy synthetic textures, beat the CPU-trained
+#   regression; the refiner adds nothing; the ablations rank the other way at a small budget;
+#   and the regression loses the wide baselines the paper is about.
 # * Why: two CPU hours of training against three GPU days, departures chosen to learn at all
 #   at that budget, and a world that is likely easier for feature matching than CO3D.
 #

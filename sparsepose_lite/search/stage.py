@@ -42,9 +42,10 @@ from .view_head import ViewGeometryHead, foot_in_camera
 
 __all__ = ["SearchConfig", "GroundYawSearch", "PRIOR_UP"]
 
-PRIOR_UP = (0.0, -0.927, 0.375)
-"""The up direction of a camera 22 degrees above the horizon with no roll, the middle of the
-world's orbits: what ``gravity="prior"`` uses for every view."""
+PRIOR_UP = (0.0, -0.927, -0.375)
+"""The up direction, in camera coordinates (x right, y down, z forward), of a camera 22 degrees
+above the horizon looking down at the object with no roll, the middle of the world's orbits:
+what ``gravity="prior"`` uses for every view."""
 
 
 @dataclass(frozen=True)
