@@ -7,8 +7,8 @@ similarity ``x -> s R x + t`` that minimizes ``sum_i w_i ||dst_i - (s R src_i + 
 >>> src = torch.tensor([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
 >>> dst = 2.0 * src + torch.tensor([1.0, 2.0, 3.0])
 >>> s, R, t = umeyama(src, dst)
->>> round(float(s), 4), torch.allclose(R, torch.eye(3), atol=1e-5), t
-(2.0, True, tensor([1.0000, 2.0000, 3.0000]))
+>>> round(float(s), 4), torch.allclose(R, torch.eye(3), atol=1e-5), t.round(decimals=4).tolist()
+(2.0, True, [1.0, 2.0, 3.0])
 """
 
 from __future__ import annotations

@@ -84,7 +84,7 @@ def test_reproduce_runs_the_methods_it_can_and_reports_the_others(without_extras
     report = res["report"].read_text()
     for method, (library, extra) in OPTIONAL_LIBRARIES.items():
         assert (
-            f"- not installed, skipped: method '{method}' needs the module '{library}', "
+            f"- skipped: method '{method}' needs the module '{library}', "
             f"which is not installed (pip install 'sparsepose-lite[{extra}]')"
         ) in report
     with pytest.raises(ValueError, match="none of the methods"):

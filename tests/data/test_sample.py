@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import os
 from pathlib import Path
 
@@ -54,6 +53,31 @@ def test_sample_matches_its_command(tmp_path):
     fresh, committed = tmp_path / cat / name, SAMPLE / cat / name
     files = sorted(p.relative_to(committed) for p in committed.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(fresh) for p in fresh.rglob("*") if p.is_file())
-    digest = lambda p: hashlib.sha256(p.read_bytes()).hexdigest()
-    stale = [str(f) for f in files if digest(fresh / f) != digest(committed / f)]
+    # the same content: annotations equal but for the files' own hashes and sizes, images and
+    # depths equal up to the last bit of float rounding, which differs between CPUs (1 level
+    # of a depth PNG on a few pixels, a JPEG byte here and there)
+    stale = [str(f) for f in files if not same_content(fresh / f, committed / f)]
     assert not stale, f"data/synthetic/sample is stale ({len(stale)} files differ, e.g. {stale[0]})"
+
+
+def same_content(a: Path, b: Path) -> bool:
+    import json
+
+    import numpy as np
+    from PIL import Image
+
+    if a.read_bytes() == b.read_bytes():
+        return True
+    if a.suffix == ".json":
+        strip = lambda d: {k: v for k, v in d.items() if k != "files"} if isinstance(d, dict) else d
+        return strip(json.loads(a.read_text())) == strip(json.loads(b.read_text()))
+    if a.suffix in (".png", ".jpg"):
+        x = np.asarray(Image.open(a)).astype(np.int64)
+        y = np.asarray(Image.open(b)).astype(np.int64)
+        if x.shape != y.shape:
+            return False
+        d = np.abs(x - y)
+        if a.suffix == ".png":  # depths and masks: exact but for a few rounding flips
+            return int(d.max()) <= 1 and float((d > 0).mean()) < 0.01
+        return int(d.max()) <= 8 and float(d.mean()) < 0.5
+    return False

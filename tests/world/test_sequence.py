@@ -31,9 +31,10 @@ def test_sequence_renders_only_what_is_asked():
     assert out["frame_indices"].tolist() == [3, 50, 97]
     ref = seq.cameras([3, 50, 97], image_size=32)
     assert torch.equal(out["K"], ref.K) and torch.equal(out["R"], seq.orbit.R[[3, 50, 97]])
-    # rendering frames one by one or together gives the same pixels
+    # rendering frames one by one or together gives the same pixels (up to float rounding,
+    # which depends on the batch shape on some CPUs)
     single = seq.render([50], image_size=32)
-    assert torch.equal(single["rgb"][0], out["rgb"][1])
+    assert torch.allclose(single["rgb"][0], out["rgb"][1], atol=1e-4)
     # the same frame at another size: K scaled, same view
     big = seq.render([50], image_size=64)
     pooled = torch.nn.functional.avg_pool2d(big["mask"].float(), 2) >= 0.5
