@@ -64,7 +64,7 @@ from sparsepose_lite.data.dataset import collate, to_model_batch
 from sparsepose_lite.data.heldout import heldout_dataset
 from sparsepose_lite.encoding import fourier_encode, fourier_encoding_dim
 from sparsepose_lite.exercises import reference_solution
-from sparsepose_lite.model import get_preset, load_model, shipped_checkpoint
+from sparsepose_lite.model import get_preset, load_model, load_with_refiner, shipped_checkpoint
 from sparsepose_lite.model.refiner import ball_center_and_radius, sample_ball, sample_features
 from sparsepose_lite.model.start_poses import perturb_poses
 from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle, matrix_to_axis_angle
@@ -467,7 +467,8 @@ assert all(curves[None, s][-1] > curves[None, s][0] for s in sigmas[:3])  # wors
 # The same starts as in section 6, on the same sequences, and on views from 15 frames too:
 
 # %%
-refined = load_model(shipped_checkpoint().with_name("sparsepose-quick-refiner-w6.pt")).eval()
+# a refiner-only file: the shipped weights with this refiner in place of theirs
+refined = load_with_refiner(shipped_checkpoint().with_name("sparsepose-quick-refiner-w6.pt"))
 assert refined.cfg.loss_on_all_steps and refined.cfg.refine_steps == cfg.refine_steps
 curves_w6, lowered_w6 = score(refined, WINDOWS)
 report(curves_w6, lowered_w6, WINDOWS)

@@ -7,7 +7,8 @@ import torch
 
 from sparsepose_lite.data.dataset import collate, to_model_batch
 from sparsepose_lite.data.heldout import heldout_dataset
-from sparsepose_lite.model.inference import load_model, shipped_checkpoint
+from sparsepose_lite.model.inference import shipped_checkpoint
+from sparsepose_lite.model.refiner_checkpoint import load_with_refiner
 from sparsepose_lite.model.start_poses import perturb_poses
 from sparsepose_lite.rotations import geodesic_angle
 
@@ -18,7 +19,8 @@ CKPT = shipped_checkpoint().with_name("sparsepose-quick-refiner-w6.pt")
 def test_companion_refiner_lowers_the_error_from_perturbed_starts_on_short_arcs():
     state = torch.load(CKPT, weights_only=True)
     assert state["step"] > 0 and json.loads(state["run_config"])["train_only"] == ["refiner"]
-    model = load_model(CKPT)
+    model = load_with_refiner(CKPT)
+    assert CKPT.stat().st_size < 4_000_000  # the refiner alone, not a whole model
     ds = heldout_dataset(5, 1, model.cfg.image_size, frame_window=6, seed=7)  # 8 sequences
     batch = to_model_batch(collate([ds[i] for i in range(len(ds))]), "cpu")
     start = perturb_poses(

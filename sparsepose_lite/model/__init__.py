@@ -43,6 +43,8 @@ _LAZY = {
     "model_checkpoint": "inference",
     "predict_poses": "inference",
     "shipped_checkpoint": "inference",
+    "save_refiner": "refiner_checkpoint",
+    "load_with_refiner": "refiner_checkpoint",
 }
 
 __all__ = list(_LAZY)
