@@ -35,6 +35,8 @@ from typing import Any
 import torch
 
 __all__ = [
+    "SEARCH_METHODS",
+    "without_search_methods",
     "PoseProblem",
     "PoseResult",
     "PoseMethod",
@@ -321,3 +323,24 @@ def usable_methods(names: list[str]) -> tuple[list[str], dict[str, str]]:
         else:
             usable.append(name)
     return usable, missing
+
+
+#: The methods that need a checkpoint with a search stage (``train --stage view-head``).
+SEARCH_METHODS = ("search", "sparsepose-search")
+
+
+def without_search_methods(methods: list[str], checkpoint) -> tuple[list[str], str | None]:
+    """``methods`` without the search methods when ``checkpoint`` has no search stage, and
+    the one-line reason (``None`` when none was dropped)."""
+    wanted = [m for m in methods if m in SEARCH_METHODS]
+    if not wanted:
+        return list(methods), None
+    from ..model import has_search_stage
+
+    if has_search_stage(checkpoint):
+        return list(methods), None
+    why = (
+        f"{', '.join(wanted)}: {checkpoint} has no search stage "
+        "(sparsepose-lite train --stage view-head makes one)"
+    )
+    return [m for m in methods if m not in SEARCH_METHODS], why

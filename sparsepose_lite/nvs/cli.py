@@ -65,11 +65,12 @@ def main(args: argparse.Namespace) -> int:
     settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)
     methods = parse_methods(args.methods)
     if args.methods == [DEFAULT_METHODS]:
-        from ..model import has_search_stage, shipped_checkpoint
+        from ..baselines.base import without_search_methods
+        from ..model import shipped_checkpoint
 
-        if not has_search_stage(args.checkpoint or shipped_checkpoint()):
-            methods = [m for m in methods if m not in ("search", "sparsepose-search")]
-            print("nvs: the checkpoint has no search stage: search, sparsepose-search left out")
+        methods, why = without_search_methods(methods, args.checkpoint or shipped_checkpoint())
+        if why:
+            print(f"nvs: skipped: {why}")
     records = novel_views(
         args.data,
         methods,

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ..baselines.base import SEARCH_METHODS
+
 # = sparsepose_lite.model.inference.SHIPPED_CHECKPOINT (spelled out: no torch import for --help)
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
 DEFAULT_DATA = Path("data/generated/test")
@@ -100,10 +102,6 @@ class Plan:
             ),
         ]
         return "\n".join(lines)
-
-
-#: The methods that need a checkpoint with a search stage (``train --stage view-head``).
-SEARCH_METHODS = ("search", "sparsepose-search")
 
 
 def default_methods(learned: bool = True) -> list[str]:

@@ -12,29 +12,20 @@ from typing import Any
 
 from .._checks import load_torch_file
 from ..files import atomic_write_text
-from .plan import DEFAULT_OUT, SEARCH_METHODS, Plan, check_checkpoint
+from .plan import DEFAULT_OUT, Plan, check_checkpoint
 
 
 def without_absent_stages(plan: Plan) -> Plan:
     """``plan`` without the search methods when its checkpoint has no search stage (each
     skipped one noted in ``plan.not_installed`` and printed)."""
-    wanted = [m for m in plan.methods if m in SEARCH_METHODS]
-    if not wanted:
-        return plan
-    from ..model import has_search_stage
+    from ..baselines.base import without_search_methods
 
-    if has_search_stage(plan.checkpoint):
+    methods, why = without_search_methods(plan.methods, plan.checkpoint)
+    if why is None:
         return plan
-    why = (
-        f"{', '.join(wanted)}: {plan.checkpoint} has no search stage "
-        "(sparsepose-lite train --stage view-head makes one)"
-    )
     print(f"reproduce: skipped: {why}", flush=True)
-    return replace(
-        plan,
-        methods=[m for m in plan.methods if m not in SEARCH_METHODS],
-        not_installed={**plan.not_installed, ", ".join(wanted): why},
-    )
+    dropped = ", ".join(m for m in plan.methods if m not in methods)
+    return replace(plan, methods=methods, not_installed={**plan.not_installed, dropped: why})
 
 
 def ensure_test_set(plan: Plan, progress: bool = True) -> dict[str, Any]:
