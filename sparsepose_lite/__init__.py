@@ -3,11 +3,18 @@
 Layers (imports run downward only):
 
 * geometry (bottom): :mod:`sparsepose_lite.rotations`, :mod:`sparsepose_lite.cameras`,
-  :mod:`sparsepose_lite.alignment`, :mod:`sparsepose_lite.encoding`,
-  :mod:`sparsepose_lite.metrics` -- pure functions, no ``nn.Module``.
-* :mod:`sparsepose_lite.world` (synthetic scenes), :mod:`sparsepose_lite.data` (CO3D format,
-  datasets), :mod:`sparsepose_lite.model` (the two-stage network and its losses).
-* training, evaluation, baselines; then figures and the command line on top.
+  :mod:`sparsepose_lite.camera_conversions`, :mod:`sparsepose_lite.alignment`,
+  :mod:`sparsepose_lite.encoding`, :mod:`sparsepose_lite.metrics` -- pure functions, no
+  ``nn.Module``; beside them the helpers :mod:`sparsepose_lite.files` (atomic writes, records)
+  and ``_checks`` (argument checks).
+* blocks: :mod:`sparsepose_lite.world` (synthetic scenes), :mod:`sparsepose_lite.data` (CO3D
+  format, datasets, crops), :mod:`sparsepose_lite.search` (the ground yaw search's networks
+  and solvers), :mod:`sparsepose_lite.model` (the two-stage network, its losses, inference).
+* training and scoring: :mod:`sparsepose_lite.train`, :mod:`sparsepose_lite.baselines`,
+  :mod:`sparsepose_lite.evaluation`.
+* applications: :mod:`sparsepose_lite.figures`, :mod:`sparsepose_lite.nvs` (novel views),
+  :mod:`sparsepose_lite.predict` (your own photos), :mod:`sparsepose_lite.reproduce` (the
+  main job); then :mod:`sparsepose_lite.cli` on top.
 """
 
 import os as _os

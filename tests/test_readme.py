@@ -5,6 +5,7 @@ from pathlib import Path
 
 import torch
 
+import sparsepose_lite
 from sparsepose_lite.rotations import is_rotation_matrix
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,3 +46,15 @@ def test_readme_python_snippets_run_as_written(monkeypatch):
     assert bool(is_rotation_matrix(R, atol=1e-4).all())
     assert torch.allclose(R[0], torch.eye(3), atol=1e-5)  # camera 0 = I
     assert torch.allclose(t[0], torch.zeros(3), atol=1e-5)
+
+
+def test_layout_and_layering_note_name_every_subpackage():
+    text = README.read_text(encoding="utf-8")
+    layout = text[text.index("## Layout") :]
+    layout = layout[: layout.index("```\n\n")]
+    note = sparsepose_lite.__doc__
+    packages = sorted(p.parent.name for p in (ROOT / "sparsepose_lite").glob("*/__init__.py"))
+    assert "search" in packages and "nvs" in packages
+    for name in packages:
+        assert f"{name}/" in layout, f"README's layout does not name sparsepose_lite/{name}/"
+        assert f"sparsepose_lite.{name}`" in note, f"the layering note does not name {name}"
