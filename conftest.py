@@ -8,10 +8,10 @@ skip themselves, naming the missing module.
 
 import importlib.util
 
-from sparsepose_lite.baselines.base import LAZY_METHODS, OPTIONAL_LIBRARIES
+from sparsepose_lite.baselines.registry import OPTIONAL_LIBRARIES, method_spec
 
 collect_ignore = [
-    LAZY_METHODS[method].replace(".", "/") + ".py"
+    method_spec(method).module.replace(".", "/") + ".py"
     for method, (module, _extra) in OPTIONAL_LIBRARIES.items()
     if importlib.util.find_spec(module) is None
 ]

@@ -1,45 +1,43 @@
 """Pose methods behind one interface: the floors, OpenCV two-view geometry, COLMAP.
 
+* :mod:`.registry` -- the one list of methods (:class:`MethodInfo`: name, checkpoint, kind,
+  search stage, colour, label, description, optional library, default commands).
 * :mod:`.base` -- :class:`PoseProblem`, :class:`PoseResult`, :class:`PoseMethod` and the
-  registry (:func:`get_method`, :func:`register_method`).
+  registry's builders (:func:`get_method`, :func:`register_method`).
 * :mod:`.floors` -- ``identity`` and ``random`` (from the camera prior).
 * :mod:`.opencv` -- ``opencv``: SIFT, essential matrices, a maximum spanning tree of pairs.
 * :mod:`.colmap` -- ``colmap``: pycolmap's incremental SfM with the known intrinsics fixed,
   and the dense-view control.
+* :mod:`.learned` -- the learned methods (``sparsepose``, ``init``, ``sparsepose-sync``,
+  ``search``, ``sparsepose-search``).
 
-The learned methods (``sparsepose``, ``init``, ``sparsepose-sync``) register themselves from the
-model code.
-Importing this package is cheap: cv2 and pycolmap load only when their method is asked for;
-:func:`usable_methods` tells which methods this install can run (the ``opencv`` and
-``colmap`` extras are optional).
+Importing this package is cheap (names are imported on first use; torch with :mod:`.base`):
+cv2 and pycolmap load only when their method is asked for; :func:`usable_methods` tells which
+methods this install can run (the ``opencv`` and ``colmap`` extras are optional).
 """
 
-from .base import (
-    LAZY_METHODS,
-    OPTIONAL_LIBRARIES,
-    MethodInfo,
-    MethodUnavailable,
-    PoseMethod,
-    PoseProblem,
-    PoseResult,
-    available_methods,
-    get_method,
-    method_info,
-    register_method,
-    usable_methods,
-)
+from __future__ import annotations
 
-__all__ = [
-    "LAZY_METHODS",
-    "OPTIONAL_LIBRARIES",
-    "MethodInfo",
-    "MethodUnavailable",
-    "PoseMethod",
-    "PoseProblem",
-    "PoseResult",
-    "available_methods",
-    "get_method",
-    "method_info",
-    "register_method",
-    "usable_methods",
-]
+from .._lazy import lazy_exports
+
+_LAZY = {
+    "OPTIONAL_LIBRARIES": "registry",
+    "SEARCH_METHODS": "registry",
+    "MethodInfo": "registry",
+    "default_methods": "registry",
+    "method_spec": "registry",
+    "registered_methods": "registry",
+    "MethodUnavailable": "base",
+    "PoseMethod": "base",
+    "PoseProblem": "base",
+    "PoseResult": "base",
+    "available_methods": "base",
+    "get_method": "base",
+    "method_info": "base",
+    "register_method": "base",
+    "usable_methods": "base",
+    "without_search_methods": "base",
+}
+
+__all__ = sorted(_LAZY)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -6,9 +6,10 @@ any world frame (the metrics are invariant to a similarity of the world), which 
 registered, and how long it took. A camera a method could not place is returned with
 ``registered[i] = False`` (its pose entries are ignored by the metrics and count as wrong).
 
-Methods are created by name with :func:`get_method`. A module adds its own with
-:func:`register_method`; the built-in names are looked up lazily (their modules, and heavy
-libraries such as ``cv2`` or ``pycolmap``, are imported only when the method is asked for)::
+Methods are created by name with :func:`get_method`, from the one list of methods
+(:mod:`.registry`: the built-ins' modules, and heavy libraries such as ``cv2`` or
+``pycolmap``, are imported only when the method is asked for). A module adds its own with
+:func:`register_method`::
 
     @register_method("mine", needs_checkpoint=True)
     class MyMethod(PoseMethod):
@@ -33,6 +34,18 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import torch
+
+from .registry import (
+    _REGISTRY,  # noqa: F401 (tests scratch it)
+    OPTIONAL_LIBRARIES,
+    SEARCH_METHODS,
+    MethodInfo,
+    method_spec,
+    optional_libraries,
+    register,
+    registered_methods,
+    search_methods,
+)
 
 __all__ = [
     "SEARCH_METHODS",
@@ -170,45 +183,12 @@ class PoseMethod(ABC):
 # ----------------------------------------------------------------------------- registry
 
 
-@dataclass(frozen=True)
-class MethodInfo:
-    """A registry entry: how to build a method.
-
-    Attributes:
-        name: the registry name.
-        factory: called as ``factory(**options)`` (plus ``checkpoint=path`` when
-            ``needs_checkpoint``); returns a :class:`PoseMethod`.
-        needs_checkpoint: the method loads weights (``sparsepose``, ``init``).
-        description: one line for ``--help`` and reports.
-    """
-
-    name: str
-    factory: Callable[..., PoseMethod]
-    needs_checkpoint: bool = False
-    description: str = ""
-
-
-_REGISTRY: dict[str, MethodInfo] = {}
-
-# Built-in names -> the module that registers them when imported. Importing is deferred to
-# first use so that asking for "identity" never imports cv2, pycolmap or the model. The model
-# code registers "sparsepose", "init", "sparsepose-sync", "search" and "sparsepose-search" in the
-# module named here.
-LAZY_METHODS: dict[str, str] = {
-    "identity": "sparsepose_lite.baselines.floors",
-    "random": "sparsepose_lite.baselines.floors",
-    "opencv": "sparsepose_lite.baselines.opencv",
-    "colmap": "sparsepose_lite.baselines.colmap",
-    "sparsepose": "sparsepose_lite.baselines.learned",
-    "init": "sparsepose_lite.baselines.learned",
-    "sparsepose-sync": "sparsepose_lite.baselines.learned",
-    "search": "sparsepose_lite.baselines.learned",
-    "sparsepose-search": "sparsepose_lite.baselines.learned",
-}
-
-
 def register_method(
-    name: str, needs_checkpoint: bool = False, description: str = "", replace: bool = False
+    name: str,
+    needs_checkpoint: bool = False,
+    description: str = "",
+    replace: bool = False,
+    **fields: Any,
 ) -> Callable:
     """Decorator that registers a :class:`PoseMethod` subclass (or any factory) under ``name``.
 
@@ -217,15 +197,13 @@ def register_method(
         needs_checkpoint: the factory takes a ``checkpoint`` keyword (a path).
         description: one line; default: the first line of the factory's docstring.
         replace: allow re-registering an existing name (otherwise ``ValueError``).
+        fields: the other fields of :class:`~.registry.MethodInfo` (``kind``, ``color``,
+            ``label``, ``needs_search``, ``requires``, ``defaults``).
     """
 
     def deco(factory: Callable[..., PoseMethod]) -> Callable[..., PoseMethod]:
-        if name in _REGISTRY and not replace and _REGISTRY[name].factory is not factory:
-            raise ValueError(
-                f"a method named {name!r} is already registered ({_REGISTRY[name].factory})"
-            )
         doc = description or ((factory.__doc__ or "").strip().splitlines() or [""])[0]
-        _REGISTRY[name] = MethodInfo(name, factory, needs_checkpoint, doc)
+        register(MethodInfo(name, factory, needs_checkpoint, doc, **fields), replace=replace)
         if isinstance(factory, type) and issubclass(factory, PoseMethod):
             factory.name = name
         return factory
@@ -233,44 +211,49 @@ def register_method(
     return deco
 
 
-#: The optional library of each classical baseline: ``name -> (module, extra)``, where the
-#: extra is the one of ``pip install 'sparsepose-lite[EXTRA]'`` that installs the module.
-OPTIONAL_LIBRARIES: dict[str, tuple[str, str]] = {
-    "opencv": ("cv2", "opencv"),
-    "colmap": ("pycolmap", "colmap"),
-}
-
-
 class MethodUnavailable(ValueError):
     """A known method whose module, or a library it needs, is not installed."""
 
 
-def method_info(name: str) -> MethodInfo:
-    """The registry entry of ``name`` (importing its module if it is a lazy built-in).
+def _factory(info: MethodInfo) -> Callable[..., PoseMethod]:
+    """The factory of ``info``, importing its module if it is named as ``"module:attribute"``.
 
     Raises:
-        MethodUnavailable: a built-in whose module or library is missing (names what to
+        MethodUnavailable: the module or a library it needs is missing (names what to install).
+    """
+    if not isinstance(info.factory, str):
+        return info.factory
+    module, _, attribute = info.factory.partition(":")
+    try:
+        factory = getattr(importlib.import_module(module), attribute)
+    except ModuleNotFoundError as err:
+        if err.name and (module == err.name or module.startswith(err.name + ".")):
+            raise MethodUnavailable(
+                f"method {info.name!r} is not available in this install: its module "
+                f"{module} is missing"
+            ) from err
+        extra = {lib: e for lib, e in optional_libraries().values()}.get(err.name or "")
+        raise MethodUnavailable(
+            f"method {info.name!r} needs the module {err.name!r}, which is not installed"
+            + (f" (pip install 'sparsepose-lite[{extra}]')" if extra else "")
+        ) from err
+    if isinstance(factory, type) and issubclass(factory, PoseMethod):
+        factory.name = info.name
+    return factory
+
+
+def method_info(name: str) -> MethodInfo:
+    """The registry entry of ``name``, once its module imports (:func:`~.registry.method_spec`
+    reads the entry without importing anything).
+
+    Raises:
+        MethodUnavailable: a method whose module or library is missing (names what to
             install); a ``ValueError``.
         ValueError: unknown name.
     """
-    if name not in _REGISTRY and name in LAZY_METHODS:
-        module = LAZY_METHODS[name]
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as err:
-            if err.name and (module == err.name or module.startswith(err.name + ".")):
-                raise MethodUnavailable(
-                    f"method {name!r} is not available in this install: its module "
-                    f"{module} is missing"
-                ) from err
-            extra = {lib: e for lib, e in OPTIONAL_LIBRARIES.values()}.get(err.name or "")
-            raise MethodUnavailable(
-                f"method {name!r} needs the module {err.name!r}, which is not installed"
-                + (f" (pip install 'sparsepose-lite[{extra}]')" if extra else "")
-            ) from err
-    if name not in _REGISTRY:
-        raise ValueError(f"unknown method {name!r}; known: {', '.join(available_methods())}")
-    return _REGISTRY[name]
+    info = method_spec(name)
+    _factory(info)
+    return info
 
 
 def get_method(name: str, checkpoint: str | None = None, **options: Any) -> PoseMethod:
@@ -290,12 +273,12 @@ def get_method(name: str, checkpoint: str | None = None, **options: Any) -> Pose
         if checkpoint is None:
             raise ValueError(f"method {name!r} needs a checkpoint (--checkpoint PATH)")
         options["checkpoint"] = checkpoint
-    return info.factory(**options)
+    return _factory(info)(**options)
 
 
 def available_methods() -> list[str]:
-    """Every registered or built-in name, sorted."""
-    return sorted(set(_REGISTRY) | set(LAZY_METHODS))
+    """Every registered name, sorted."""
+    return sorted(registered_methods())
 
 
 def usable_methods(names: list[str]) -> tuple[list[str], dict[str, str]]:
@@ -325,14 +308,11 @@ def usable_methods(names: list[str]) -> tuple[list[str], dict[str, str]]:
     return usable, missing
 
 
-#: The methods that need a checkpoint with a search stage (``train --stage view-head``).
-SEARCH_METHODS = ("search", "sparsepose-search")
-
-
 def without_search_methods(methods: list[str], checkpoint) -> tuple[list[str], str | None]:
     """``methods`` without the search methods when ``checkpoint`` has no search stage, and
     the one-line reason (``None`` when none was dropped)."""
-    wanted = [m for m in methods if m in SEARCH_METHODS]
+    search = search_methods()
+    wanted = [m for m in methods if m in search]
     if not wanted:
         return list(methods), None
     from ..model import has_search_stage
@@ -343,4 +323,4 @@ def without_search_methods(methods: list[str], checkpoint) -> tuple[list[str], s
         f"{', '.join(wanted)}: {checkpoint} has no search stage "
         "(sparsepose-lite train --stage view-head makes one)"
     )
-    return [m for m in methods if m not in SEARCH_METHODS], why
+    return [m for m in methods if m not in search], why

@@ -33,7 +33,7 @@ import torch
 from PIL import Image
 
 from ..cameras import colmap_from_opencv, opencv_from_colmap
-from .base import PoseMethod, PoseProblem, PoseResult, register_method
+from .base import PoseMethod, PoseProblem, PoseResult
 
 __all__ = ["ColmapSfM", "run_colmap", "dense_control"]
 
@@ -211,7 +211,6 @@ def _run_in(root: Path, images, K, seed, num_threads, max_features, min_model_si
     return R_out, t_out, reg, info
 
 
-@register_method("colmap")
 class ColmapSfM(PoseMethod):
     """COLMAP via pycolmap: SIFT, exhaustive matching, incremental mapping, intrinsics fixed.
 

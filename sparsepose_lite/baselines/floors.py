@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from ..cameras import look_at
-from .base import PoseMethod, PoseProblem, PoseResult, register_method
+from .base import PoseMethod, PoseProblem, PoseResult
 
 __all__ = ["IdentityFloor", "RandomFromPrior", "sample_prior_cameras", "PRIOR_DISTANCE"]
 
@@ -70,7 +70,6 @@ def sample_prior_cameras(n: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]
     return torch.stack(Rs), torch.stack(ts)
 
 
-@register_method("identity")
 class IdentityFloor(PoseMethod):
     """Floor: every camera at R = I, t = (0, 0, 2.5): one constant pose, images ignored."""
 
@@ -83,7 +82,6 @@ class IdentityFloor(PoseMethod):
         return PoseResult(R, t, torch.ones(C, dtype=torch.bool))
 
 
-@register_method("random")
 class RandomFromPrior(PoseMethod):
     """Floor: each camera drawn independently from the world's camera prior (seeded per problem)."""
 

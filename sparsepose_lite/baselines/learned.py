@@ -23,7 +23,7 @@ from __future__ import annotations
 import torch
 
 from ..model.inference import load_model, predict_poses
-from .base import PoseMethod, PoseProblem, PoseResult, register_method
+from .base import PoseMethod, PoseProblem, PoseResult
 
 
 class _LearnedMethod(PoseMethod):
@@ -52,19 +52,16 @@ class _LearnedMethod(PoseMethod):
         return PoseResult(R, t, torch.ones(problem.images.shape[0], dtype=torch.bool))
 
 
-@register_method("sparsepose", needs_checkpoint=True)
 class SparsePoseMethod(_LearnedMethod):
     """The full SparsePose model: initial estimate plus iterative refinement."""
 
 
-@register_method("init", needs_checkpoint=True)
 class InitialEstimate(_LearnedMethod):
     """The initial (coarse) estimate of a SparsePose checkpoint, without refinement."""
 
     initial_only = True
 
 
-@register_method("sparsepose-sync", needs_checkpoint=True)
 class SynchronisedSparsePose(_LearnedMethod):
     """SparsePose with every view as the reference once, the rotations synchronised."""
 
@@ -95,13 +92,11 @@ class _SearchMethod(PoseMethod):
         return PoseResult(out["R"], out["t"], torch.ones(problem.num_views, dtype=torch.bool))
 
 
-@register_method("search", needs_checkpoint=True)
 class GroundSearch(_SearchMethod):
     """The ground yaw search alone: each view's yaw from its ground, by joint inference."""
 
     refine = False
 
 
-@register_method("sparsepose-search", needs_checkpoint=True)
 class SearchedSparsePose(_SearchMethod):
     """SparsePose's refiner started from the ground yaw search's poses."""

@@ -35,7 +35,7 @@ import cv2
 import numpy as np
 import torch
 
-from .base import PoseMethod, PoseProblem, PoseResult, register_method
+from .base import PoseMethod, PoseProblem, PoseResult
 
 __all__ = [
     "OpenCVTwoView",
@@ -240,7 +240,6 @@ def object_centric_distances(
     return {k: float(lam[col[k]]) for k in cams}
 
 
-@register_method("opencv")
 class OpenCVTwoView(PoseMethod):
     """SIFT, ratio test, RANSAC essential matrix, recoverPose per pair, max-spanning-tree chaining.
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..baselines.registry import default_methods, methods_help
+
 
 def parse_views(text: str) -> list[int]:
     """``"3-9"`` -> ``[3, ..., 9]``; ``"3,5,9"`` -> ``[3, 5, 9]``; ``"5"`` -> ``[5]``.
@@ -74,9 +76,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--methods",
         nargs="+",
-        default=["identity", "random", "opencv", "colmap"],
-        help="comma- or space-separated: identity random opencv colmap sparsepose init "
-        "sparsepose-sync search sparsepose-search",
+        default=default_methods("evaluate"),
+        help=f"comma- or space-separated, of: {methods_help()}",
     )
     parser.add_argument(
         "--checkpoint",

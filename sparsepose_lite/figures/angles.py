@@ -15,6 +15,7 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+from ..baselines.registry import method_label
 from .curves import add_notes, line_styles
 from .files import DPI
 
@@ -146,7 +147,7 @@ def plot_accuracy_by_angle(rows: Sequence[dict[str, Any]], threshold: float = 15
     curves = {m: (x, [100 * r["accuracy"] for r in rows if r["method"] == m]) for m in methods}
     styles, notes = line_styles([curves])
     for m, (xs, ys) in curves.items():
-        ax.plot(xs, ys, label=m, **styles[m])
+        ax.plot(xs, ys, label=method_label(m), **styles[m])
     counts = [r["pairs"] for r in rows if r["method"] == methods[0]] if methods else []
     axn.bar(x[: len(counts)], counts, color="0.6")
     ax.set_ylabel(f"RRA@{threshold:g} of the pairs (%)")

@@ -9,10 +9,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..baselines.registry import FLOORS, find_method, method_label
 from ..model.config import ABLATIONS
 from .files import DPI, read_metrics_csv
 
-FLOORS = ("identity", "random")
 METRICS_MAIN = ("rra@15", "t@0.2", "cc@0.2")
 METRICS_OTHER = ("rra@10", "rra@30", "cc@0.1")
 
@@ -32,28 +32,14 @@ def method_curves(
     return out
 
 
-#: Fixed colours, so a method looks the same in every figure (ours red).
-METHOD_COLORS = {
-    "sparsepose": "tab:red",
-    "sparsepose-sync": "darkred",
-    "init": "tab:orange",
-    "search": "tab:purple",
-    "sparsepose-search": "indigo",
-    "colmap": "tab:blue",
-    "opencv": "tab:green",
-}
-
-
 def _style(method: str, index: int) -> dict[str, Any]:
-    if method in FLOORS:
-        return {
-            "linestyle": "--",
-            "color": "0.35" if method == "identity" else "0.6",
-            "marker": None,
-            "linewidth": 1.2,
-        }
+    """A line's style: the registry's colour (:mod:`~sparsepose_lite.baselines.registry`), so
+    a method looks the same in every figure (ours red); the floors dashed."""
+    info = find_method(method)
+    if info is not None and info.floor:
+        return {"linestyle": "--", "color": info.color or "0.6", "marker": None, "linewidth": 1.2}
     others = ["tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "navy", "gold"]
-    color = METHOD_COLORS.get(method, others[index % len(others)])
+    color = info.color if info is not None and info.color else others[index % len(others)]
     return {"linestyle": "-", "color": color, "marker": "o", "markersize": 4, "linewidth": 1.6}
 
 
@@ -174,7 +160,7 @@ def plot_accuracy_vs_views(
     )
     for ax, metric, curves in zip(axes[0], metrics, panels, strict=True):
         for m, (views, vals) in curves.items():
-            ax.plot(views, vals, label=m, **styles[m])
+            ax.plot(views, vals, label=method_label(m), **styles[m])
         ax.set_xlabel("number of views C")
         ax.set_ylabel(f"{metric_label(metric)} (%)")
         ax.set_ylim(-2, 102)
@@ -239,7 +225,7 @@ def plot_ablations(
     for m, (views, vals) in method_curves(
         [r for r in floor_rows if r["method"] in FLOORS], metric
     ).items():
-        ax.plot(views, vals, label=m, **_style(m, 0))
+        ax.plot(views, vals, label=method_label(m), **_style(m, 0))
     for i, (name, rows) in enumerate(found.items()):
         views, vals = method_curves(rows, metric)[rows[0]["method"]]
         style = _style("x", i)
@@ -305,7 +291,7 @@ def plot_lstm_steps(
 
     fig, ax = plt.subplots(figsize=(5.2, 3.4), dpi=DPI)
     colors = ["tab:red", "tab:blue", "tab:orange"]
-    floor_dashes = {"identity": "--", "random": ":"}
+    floor_dashes = dict(zip(FLOORS, ("--", ":", "-."), strict=False))
     cs = sorted({int(r["views"]) for r in records})
     handles = []
     for i, metric in enumerate(metrics):
@@ -321,12 +307,12 @@ def plot_lstm_steps(
                 color=colors[i % 3],
                 alpha=0.6,
                 linewidth=1.0,
-                label=f"{f} {metric}",
+                label=f"{method_label(f)} {metric}",
             )
     floors = sorted({r["method"] for r in floor_rows if r["method"] in FLOORS})
     for f in floors:
         proxy = Line2D([], [], color="0.3", linestyle=floor_dashes[f], linewidth=1.0)
-        handles.append((proxy, f"{f} floor (its metric's colour)"))
+        handles.append((proxy, f"{method_label(f)} floor (its metric's colour)"))
     if trained_steps:
         line = ax.axvline(
             trained_steps,

@@ -252,7 +252,8 @@ def _camera_centers_figure(
 ) -> None:
     """``camera_centers``, from the cache ``poses.jsonl`` or the poses :func:`~.poses.
     compute_pose_examples` takes from the records (or runs)."""
-    methods = list(pose_methods or ["identity", *[m for m in run.evaluated if m not in FLOORS]])
+    first_floor = list(FLOORS[:1])  # identity: every camera at one pose
+    methods = list(pose_methods or [*first_floor, *[m for m in run.evaluated if m not in FLOORS]])
     dropped: list[str] = []
     if run.checkpoint is None:
         dropped = [m for m in methods if _needs_checkpoint(m)]

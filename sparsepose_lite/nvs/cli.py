@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..baselines.registry import default_methods
 from ..evaluation.cli import add_run_options, apply_run_options, parse_methods, parse_views
 
-#: = run.DEFAULT_METHODS (spelled out: no torch import for --help).
-DEFAULT_METHODS = "gt,identity,init,sparsepose-sync,search,sparsepose-search,opencv,colmap"
+#: = run.DEFAULT_METHODS, ``gt`` (the true cameras) first (no torch import for --help).
+DEFAULT_METHODS = ",".join(["gt", *default_methods("nvs")])
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:

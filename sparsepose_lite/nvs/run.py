@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from ..baselines.registry import default_methods
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
 
@@ -28,9 +29,8 @@ from .fit import FitSettings, align_similarity, fit_field, render_views, white_b
 CONFIG, RECORDS, CSV, FIGURE = "nvs.json", "records.jsonl", "nvs.csv", "nvs.png"
 #: ``gt`` is the true cameras of the inputs (the upper bound); the others are registry names.
 GROUND_TRUTH = "gt"
-DEFAULT_METHODS = [
-    "gt", "identity", "init", "sparsepose-sync", "search", "sparsepose-search", "opencv", "colmap"
-]  # fmt: skip
+#: ``gt`` and the registry's nvs methods: the floor, the learned methods, the classical ones.
+DEFAULT_METHODS = [GROUND_TRUTH, *default_methods("nvs")]
 CSV_COLUMNS = (
     "method", "views", "category", "sequence", "psnr", "ssim", "seconds", "fit_steps",
     "registered", "rra@15", "cc@0.2", "t@0.2", "rra@15_refined", "cc@0.2_refined",

@@ -37,12 +37,13 @@ command starts without torch.
 from __future__ import annotations
 
 from .._lazy import lazy_exports
+from ..baselines.registry import default_methods
 from .cli import configure_parser, main
 
-#: The method ``predict`` uses unless told otherwise: the package's best learned method that
-#: assumes nothing of the scene (``search`` scores higher on the synthetic world, but needs the
-#: ground around the object in view and has not been measured on photos).
-DEFAULT_METHOD = "sparsepose-sync"
+#: The method ``predict`` uses unless told otherwise, the one the registry marks for it
+#: (:mod:`sparsepose_lite.baselines.registry`, which says why): the package's best learned
+#: method that assumes nothing of the scene.
+DEFAULT_METHOD = default_methods("predict")[0]
 
 _LAZY = {
     "EXPORTS": "exports",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..baselines.registry import registered_methods
+
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     from . import DEFAULT_METHOD
@@ -19,8 +21,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--method",
         default=DEFAULT_METHOD,
         help=f"any pose method of evaluate (default: {DEFAULT_METHOD}, the best learned one that "
-        "assumes nothing of the scene); "
-        "e.g. colmap or opencv to compare",
+        f"assumes nothing of the scene): {', '.join(registered_methods())}",
     )
     focal = parser.add_mutually_exclusive_group()
     focal.add_argument(

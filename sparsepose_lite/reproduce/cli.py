@@ -7,7 +7,7 @@ import shlex
 import sys
 
 from ..evaluation.cli import add_run_options, apply_run_options, parse_methods, parse_views
-from .plan import DEFAULT_CHECKPOINT, DEFAULT_DATA, DEFAULT_OUT, make_plan
+from .plan import DEFAULT_CHECKPOINT, DEFAULT_DATA, DEFAULT_OUT, default_methods, make_plan
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -34,9 +34,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--methods",
         default=None,
-        help="comma-separated methods (default: identity,random,opencv,colmap,init,"
-        "sparsepose,sparsepose-sync,search,sparsepose-search; those not installed, and the "
-        "search methods with a checkpoint without a search stage, are skipped)",
+        help=f"comma-separated methods (default: {','.join(default_methods())}; those not "
+        "installed, and the search methods with a checkpoint without a search stage, are "
+        "skipped)",
     )
     parser.add_argument("--sequences", type=int, default=None, help="sequences per category")
     parser.add_argument("--views", default=None, help="numbers of views, e.g. 3-9 or 3,5,9")

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..baselines.base import SEARCH_METHODS
+from ..baselines import registry
 
 # = sparsepose_lite.model.inference.SHIPPED_CHECKPOINT (spelled out: no torch import for --help)
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
@@ -107,10 +107,8 @@ class Plan:
 def default_methods(learned: bool = True) -> list[str]:
     """The floors, OpenCV, COLMAP and the learned methods (``reproduce`` skips the ones this
     install cannot run, and the search methods where the checkpoint has no search stage)."""
-    methods = ["identity", "random", "opencv", "colmap"]
-    if learned:
-        methods += ["init", "sparsepose", "sparsepose-sync", *SEARCH_METHODS]
-    return methods
+    methods = registry.default_methods("reproduce")
+    return methods if learned else [m for m in methods if not registry.method_spec(m).learned]
 
 
 def make_plan(

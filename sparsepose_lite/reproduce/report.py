@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..baselines import registry
 from .plan import Plan
 
 
@@ -99,8 +100,9 @@ def check_targets(summary: dict[str, Any], C_timing: int, timing: list[dict]) ->
                 f"sequence: **{'met' if ratio >= 20 else 'not met'}** "
                 f"({ratio:.3g}x)"
             )
-    floors = [m for m in ("identity", "random") if m in res]
-    for m in ("sparsepose", "init", "sparsepose-sync", "search", "sparsepose-search"):
+    floors = [m for m in registry.floor_methods() if m in res]
+    learned = [m for m in registry.registered_methods() if registry.method_spec(m).learned]
+    for m in dict.fromkeys([comparisons[0][0], *learned]):  # the paper's model first
         if m in res and floors:
             beats = all(rra(m, c) > max(rra(f, c) for f in floors) for c in views if c in res[m])
             lines.append(

@@ -95,7 +95,7 @@ def test_call_marks_non_finite_poses_unregistered_and_checks_shapes(scratch_regi
         get_method("nan-test", C_out=2)(PoseProblem(torch.zeros(3, 3, 4, 4), torch.eye(3)))
 
 
-def test_a_missing_optional_library_names_the_extra(monkeypatch):
-    monkeypatch.setitem(base.LAZY_METHODS, "ghost", "sparsepose_lite.baselines._no_such_module")
+def test_a_missing_optional_library_names_the_extra(scratch_registry):
+    base.register(base.MethodInfo("ghost", "sparsepose_lite.baselines._no_such_module:Ghost"))
     with pytest.raises(ValueError, match="not available in this install"):
         get_method("ghost")

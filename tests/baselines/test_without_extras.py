@@ -11,8 +11,8 @@ import pytest
 from sparsepose_lite.baselines import (
     OPTIONAL_LIBRARIES,
     MethodUnavailable,
-    base,
     get_method,
+    method_spec,
     usable_methods,
 )
 
@@ -25,8 +25,7 @@ def without_extras(monkeypatch):
     """cv2 and pycolmap unimportable, and the modules of their methods not yet imported."""
     for method, (library, _extra) in OPTIONAL_LIBRARIES.items():
         monkeypatch.setitem(sys.modules, library, None)
-        monkeypatch.delitem(sys.modules, base.LAZY_METHODS[method], raising=False)
-        monkeypatch.delitem(base._REGISTRY, method, raising=False)
+        monkeypatch.delitem(sys.modules, method_spec(method).module, raising=False)
 
 
 def test_each_missing_baseline_names_what_to_install(without_extras):
