@@ -8,7 +8,18 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 import scenes  # noqa: E402
 
+from sparsepose_lite.baselines import registry  # noqa: E402
+
 torch.set_num_threads(1)
+
+
+@pytest.fixture
+def scratch_registry():
+    """Names registered inside a test are removed afterwards."""
+    before = dict(registry._REGISTRY)
+    yield
+    registry._REGISTRY.clear()
+    registry._REGISTRY.update(before)
 
 
 @pytest.fixture(scope="session")

@@ -15,15 +15,6 @@ from sparsepose_lite.baselines import (
 )
 
 
-@pytest.fixture
-def scratch_registry():
-    """Names registered inside a test are removed afterwards."""
-    before = dict(base._REGISTRY)
-    yield
-    base._REGISTRY.clear()
-    base._REGISTRY.update(before)
-
-
 def test_problem_checks_shapes_and_broadcasts_K():
     p = PoseProblem(torch.zeros(4, 3, 10, 12), torch.eye(3))
     assert p.K.shape == (4, 3, 3) and p.num_views == 4 and p.image_size == (10, 12)
