@@ -15,15 +15,6 @@ from sparsepose_lite.baselines import (
 )
 
 
-@pytest.fixture
-def scratch_registry():
-    """Names registered inside a test are removed afterwards."""
-    before = dict(base._REGISTRY)
-    yield
-    base._REGISTRY.clear()
-    base._REGISTRY.update(before)
-
-
 def test_problem_checks_shapes_and_broadcasts_K():
     p = PoseProblem(torch.zeros(4, 3, 10, 12), torch.eye(3))
     assert p.K.shape == (4, 3, 3) and p.num_views == 4 and p.image_size == (10, 12)
@@ -95,7 +86,7 @@ def test_call_marks_non_finite_poses_unregistered_and_checks_shapes(scratch_regi
         get_method("nan-test", C_out=2)(PoseProblem(torch.zeros(3, 3, 4, 4), torch.eye(3)))
 
 
-def test_a_missing_optional_library_names_the_extra(monkeypatch):
-    monkeypatch.setitem(base.LAZY_METHODS, "ghost", "sparsepose_lite.baselines._no_such_module")
+def test_a_missing_optional_library_names_the_extra(scratch_registry):
+    base.register(base.MethodInfo("ghost", "sparsepose_lite.baselines._no_such_module:Ghost"))
     with pytest.raises(ValueError, match="not available in this install"):
         get_method("ghost")
