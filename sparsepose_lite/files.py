@@ -126,23 +126,64 @@ def read_json(path: str | os.PathLike) -> Any:
         raise ValueError(f"{path}: not a readable JSON file ({err})") from None
 
 
+def recorded_path(path: str | os.PathLike, folder: str | os.PathLike) -> str:
+    """How the files in ``folder`` name ``path``: relative to ``folder``, with ``/``, so that
+    an output folder copied or cloned together with what it names still names the same thing.
+
+    Absolute only where no relative path exists (another drive, on Windows).
+
+    >>> recorded_path("/clone/data/test", "/clone/results/eval")
+    '../../data/test'
+    """
+    path, folder = Path(os.path.abspath(path)), Path(os.path.abspath(folder))
+    try:
+        return Path(os.path.relpath(path, folder)).as_posix()
+    except ValueError:
+        return path.as_posix()
+
+
+def same_recorded_path(old: str, new: str, folder: str | os.PathLike) -> bool:
+    """Whether ``old``, a path recorded in ``folder`` (:func:`recorded_path`, or an absolute
+    path as older versions wrote), names what ``new`` (from :func:`recorded_path`) names.
+
+    The same when both resolve (relative ones against ``folder``) to the same place, or when an
+    absolute ``old`` ends like ``new`` below their common folder: the same place in another
+    copy of the tree that holds both the output folder and the path (a clone elsewhere).
+
+    >>> same_recorded_path("/old/clone/data/test", "../../data/test", "/new/clone/results/eval")
+    True
+    >>> same_recorded_path("/old/clone/data/other", "../../data/test", "/new/clone/results/eval")
+    False
+    """
+    folder = Path(folder)
+    if os.path.realpath(folder / old) == os.path.realpath(folder / new):
+        return True
+    tail = [part for part in Path(new).parts if part != ".."]
+    return Path(old).is_absolute() and bool(tail) and list(Path(old).parts[-len(tail) :]) == tail
+
+
 def check_resume_manifest(
     path: str | os.PathLike,
     settings: Mapping[str, Any],
     what: str = "a run",
     indent: int | None = None,
+    paths: Sequence[str] = (),
 ) -> None:
     """Store ``settings`` at ``path``, or check that the ones stored there are the same.
 
     A command that resumes into a folder calls this before any work: the first run writes its
     settings (:func:`write_json`, ``indent`` as there); a later run with other settings is
-    refused.
+    refused. The settings named in ``paths`` are paths recorded by :func:`recorded_path`
+    relative to the folder, compared by what they name (:func:`same_recorded_path`): a clone of
+    the folder elsewhere, or an older record with absolute paths, resumes (and the file is
+    rewritten in the new form).
 
     Args:
         path: the settings file, inside the folder being resumed.
         settings: JSON-able settings.
         what: what the folder holds, for the message (``"an evaluation"``).
         indent: see :func:`dumps_json`.
+        paths: the keys of ``settings`` whose values are recorded paths.
 
     Raises:
         ValueError: ``path`` holds other settings; the message lists each differing key with
@@ -165,8 +206,18 @@ def check_resume_manifest(
     old = read_json(path)
     if not isinstance(old, dict):
         raise ValueError(f"{path}: not a settings file (a JSON object); use a new --out")
-    if old == settings:
+    moved = {
+        k: settings[k]
+        for k in paths
+        if isinstance(old.get(k), str)
+        and isinstance(settings.get(k), str)
+        and same_recorded_path(old[k], settings[k], path.parent)
+    }
+    if {**old, **moved} == settings:
+        if old != settings:
+            write_json(path, settings, indent)
         return
+    old = {**old, **moved}
     keys = sorted(set(old) | set(settings))
     diff = ", ".join(
         f"{k}: {old.get(k)!r} -> {settings.get(k)!r}" for k in keys if old.get(k) != settings.get(k)

@@ -114,3 +114,32 @@ def test_the_resume_manifest_refuses_other_settings_and_names_the_differences(tm
     with pytest.raises(ValueError, match="extra: None -> 2"):
         files.check_resume_manifest(p, {**settings, "extra": 2})
     assert p.read_bytes() == stored  # a refused run changes nothing
+
+
+def test_a_recorded_path_is_relative_to_its_folder_and_resumes_from_a_clone(tmp_path):
+    """Paths in a manifest name what they name, wherever the tree lies: a copy elsewhere,
+    and an older record with the absolute path of another machine, both resume."""
+    old, new = tmp_path / "old" / "clone", tmp_path / "new" / "clone"
+    for clone in (old, new):
+        (clone / "data" / "test").mkdir(parents=True)
+    out = old / "results" / "eval"
+    assert files.recorded_path(old / "data" / "test", out) == "../../data/test"
+    settings = {"data": files.recorded_path(old / "data" / "test", out), "seed": 0}
+    files.check_resume_manifest(out / "run.json", settings, paths=["data"])
+    assert files.read_json(out / "run.json")["data"] == "../../data/test"  # no absolute path
+    # the same folder reached by another spelling (a relative path through ..)
+    again = {"data": str(out / ".." / ".." / "data" / "test"), "seed": 0}
+    files.check_resume_manifest(out / "run.json", again, paths=["data"])
+    # an older record holding another machine's absolute path: resumed, and rewritten
+    moved = new / "results" / "eval"
+    files.write_json(moved / "run.json", {"data": str(old / "data" / "test"), "seed": 0})
+    settings = {"data": files.recorded_path(new / "data" / "test", moved), "seed": 0}
+    files.check_resume_manifest(moved / "run.json", settings, paths=["data"])
+    assert files.read_json(moved / "run.json") == settings
+    # another root is still another setting, and only keys named in paths move
+    other = {"data": files.recorded_path(new / "data", moved), "seed": 0}
+    with pytest.raises(ValueError, match=r"data: '\.\./\.\./data/test' -> '\.\./\.\./data'"):
+        files.check_resume_manifest(moved / "run.json", other, paths=["data"])
+    files.write_json(moved / "run.json", {"data": str(old / "data" / "test"), "seed": 0})
+    with pytest.raises(ValueError, match="other settings"):
+        files.check_resume_manifest(moved / "run.json", settings)

@@ -50,6 +50,33 @@ def resolve_checkpoint(methods: Sequence[str], checkpoint: str | os.PathLike | N
     return {"path": str(path), "sha256": sha256_file(path), "shipped": shipped}
 
 
+#: How output folders name the checkpoints this package ships (``package:NAME``).
+PACKAGE_PREFIX = "package:"
+
+
+def recorded_checkpoint(path: str | os.PathLike, folder: str | os.PathLike) -> str:
+    """How the files in ``folder`` name the checkpoint ``path``: a checkpoint the package ships
+    as ``package:NAME`` (wherever the package is installed), another by
+    :func:`~sparsepose_lite.files.recorded_path` (relative to ``folder``)."""
+    from ..files import recorded_path
+    from ..model.inference import SHIPPED_CHECKPOINT
+
+    path = Path(path)
+    if path.resolve().parent == SHIPPED_CHECKPOINT.parent:
+        return PACKAGE_PREFIX + path.name
+    return recorded_path(path, folder)
+
+
+def recorded_checkpoint_file(text: str, folder: str | os.PathLike) -> Path:
+    """The file a checkpoint recorded in ``folder`` by :func:`recorded_checkpoint` names (an
+    absolute path, as older versions wrote, as it is)."""
+    from ..model.inference import SHIPPED_CHECKPOINT
+
+    if text.startswith(PACKAGE_PREFIX):
+        return SHIPPED_CHECKPOINT.parent / text[len(PACKAGE_PREFIX) :]
+    return Path(folder) / text
+
+
 def root_categories(root: Path, categories: Sequence[str] | None) -> list[str]:
     """``categories`` (default: all of the root's), each checked to be in the root."""
     from ..data import co3d
@@ -209,7 +236,7 @@ def evaluate(
     from tqdm import tqdm
 
     from ..baselines import get_method, method_info
-    from ..files import append_jsonl, check_resume_manifest, read_jsonl
+    from ..files import append_jsonl, check_resume_manifest, read_jsonl, recorded_path
     from .reports import write_reports
 
     root, out = Path(data), Path(out)
@@ -222,8 +249,12 @@ def evaluate(
     cats = root_categories(root, categories)
 
     out.mkdir(parents=True, exist_ok=True)
-    config = {"protocol_version": PROTOCOL_VERSION, "data": str(root.resolve()), "seed": int(seed)}
-    check_resume_manifest(out / CONFIG, config, "an evaluation", indent=1)
+    config = {
+        "protocol_version": PROTOCOL_VERSION,
+        "data": recorded_path(root, out),
+        "seed": int(seed),
+    }
+    check_resume_manifest(out / CONFIG, config, "an evaluation", indent=1, paths=["data"])
     done = {record_key(r): r for r in read_jsonl(out / RECORDS)}
     options = method_options or {}
     weights = ckpt["path"] if ckpt else None
@@ -248,6 +279,6 @@ def evaluate(
         "methods": list(methods),
         "views": list(views),
         "holds": describe_categories(cats),
-        "checkpoint": ckpt,
+        "checkpoint": ckpt and {**ckpt, "path": recorded_checkpoint(ckpt["path"], out)},
     }
     return write_reports([done[k] for k in selected if k in done], out, summary)

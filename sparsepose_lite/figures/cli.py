@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..evaluation.cli import add_run_options, apply_run_options
+from ..evaluation.run import recorded_checkpoint_file
 from .curves import ABLATIONS
 from .make import FIGURES, make_figures
 
@@ -62,8 +63,9 @@ def main(args: argparse.Namespace) -> int:
         if (results / "reproduce.json").is_file():
             plan = json.loads((results / "reproduce.json").read_text())["plan"]
             saved = plan.get("checkpoint")
-            if checkpoint is None and saved and Path(saved).is_file():
-                checkpoint = saved
+            if checkpoint is None and saved:
+                saved = recorded_checkpoint_file(saved, results)
+                checkpoint = saved if saved.is_file() else None
             settings.update(
                 {
                     k: plan[k]

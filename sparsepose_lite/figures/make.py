@@ -135,7 +135,7 @@ class _Run:
         return [r for r in self.rows if r["method"] in FLOORS]
 
     def data_root(self) -> Path:
-        """``data``, or the root named in ``results/evaluate.json``."""
+        """``data``, or the root named in ``results/evaluate.json`` (relative to ``results``)."""
         if self.data is not None:
             return Path(self.data)
         path = self.results / "evaluate.json"
@@ -143,7 +143,7 @@ class _Run:
             raise FileNotFoundError(
                 f"no evaluate.json in {self.results} (not an evaluate output folder)"
             )
-        return Path(json.loads(path.read_text())["data"])
+        return self.results / json.loads(path.read_text())["data"]  # recorded from there
 
     def eval_seed(self) -> int:
         path = self.results / "evaluate.json"

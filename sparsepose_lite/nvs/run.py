@@ -199,7 +199,7 @@ def novel_views(
     from ..baselines import get_method, method_info
     from ..evaluation.records import record_key
     from ..evaluation.run import resolve_checkpoint, root_categories
-    from ..files import append_jsonl, check_resume_manifest, read_jsonl
+    from ..files import append_jsonl, check_resume_manifest, read_jsonl, recorded_path
     from .report import write_report
 
     root, out = Path(data), Path(out)
@@ -219,10 +219,10 @@ def novel_views(
     cats = root_categories(root, categories)
     out.mkdir(parents=True, exist_ok=True)
     config = {
-        "data": str(root.resolve()), "seed": int(seed), "image_size": int(image_size),
+        "data": recorded_path(root, out), "seed": int(seed), "image_size": int(image_size),
         "heldout": int(heldout), "fit": json.loads(json.dumps(asdict(settings))),
     }  # fmt: skip
-    check_resume_manifest(out / CONFIG, config, "a novel-view run", indent=1)
+    check_resume_manifest(out / CONFIG, config, "a novel-view run", indent=1, paths=["data"])
     done = {record_key(r): r for r in read_jsonl(out / RECORDS)}
     weights = ckpt["path"] if ckpt else None
     models = {m: get_method(m, checkpoint=weights) for m in registry}

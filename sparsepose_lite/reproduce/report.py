@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from .plan import Plan
+from .run import recorded_plan
 
 
 def machine_info() -> dict[str, Any]:
@@ -132,7 +133,7 @@ def write_report(
         "",
         "## Plan",
         "",
-        plan.describe(),
+        recorded_plan(plan, out).describe(),
         _checkpoint_line(Path(plan.checkpoint)),
         f"- test set this run: {generated}",
         "",

@@ -28,6 +28,20 @@ def without_absent_stages(plan: Plan) -> Plan:
     return replace(plan, methods=methods, not_installed={**plan.not_installed, dropped: why})
 
 
+def recorded_plan(plan: Plan, out: str | os.PathLike) -> Plan:
+    """``plan`` as ``out``'s files record it: the test root and the checkpoint relative to
+    ``out``, a shipped checkpoint by its name
+    (:func:`~sparsepose_lite.evaluation.run.recorded_checkpoint`)."""
+    from ..evaluation.run import recorded_checkpoint
+    from ..files import recorded_path
+
+    return replace(
+        plan,
+        data=recorded_path(plan.data, out),
+        checkpoint=recorded_checkpoint(plan.checkpoint, out),
+    )
+
+
 def ensure_test_set(plan: Plan, progress: bool = True) -> dict[str, Any]:
     """Generate (or complete) the test root so each category has ``plan.sequences`` sequences
     (and enough for the figures). An existing root keeps its own settings.
@@ -240,6 +254,6 @@ def reproduce(
     stages["total"] = time.perf_counter() - t_all
     report = write_report(out, plan, command, machine_info(), stages, figs, ablations, generated)
     # not key-sorted: the stages keep their order
-    record = {"plan": asdict(plan), "stages": stages, "command": command}
+    record = {"plan": asdict(recorded_plan(plan, out)), "stages": stages, "command": command}
     atomic_write_text(out / "reproduce.json", json.dumps(record, indent=1) + "\n")
     return {"report": report, "stages": stages, "figures": figs}

@@ -185,10 +185,11 @@ def test_learned_methods_default_to_the_shipped_checkpoint(root, tmp_path, capsy
         + ["--sequences", "1", "--out", str(out), "--quiet"]
     )
     printed = capsys.readouterr().out
-    assert rc == 0 and f"the shipped checkpoint `{shipped}`" in printed
+    # named by its file name in the package, wherever the package is installed
+    assert rc == 0 and f"the shipped checkpoint `package:{shipped.name}`" in printed
     summary = json.loads((out / "summary.json").read_text())
     assert summary["checkpoint"] == {
-        "path": str(shipped),
+        "path": f"package:{shipped.name}",
         "sha256": sha256_file(shipped),
         "shipped": True,
     }
