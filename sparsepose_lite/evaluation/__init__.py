@@ -26,7 +26,8 @@ The protocol (``docs/conventions.md``, "Metrics"):
 
 Outputs in ``--out``:
 
-* ``evaluate.json`` -- the settings; a rerun with other settings is refused.
+* ``evaluate.json`` -- the settings (the data root relative to the folder); a rerun with
+  other settings is refused.
 * ``records.jsonl`` -- one line per (method, views, sequence), appended as each finishes, with
   the metrics, the frames, and the predicted and true poses (:mod:`~.records`). A rerun skips
   the records it finds: an interrupted run resumes.
