@@ -12,6 +12,7 @@ from typing import Any
 
 from ..baselines import registry
 from .plan import Plan
+from .run import recorded_plan
 
 
 def machine_info() -> dict[str, Any]:
@@ -134,7 +135,7 @@ def write_report(
         "",
         "## Plan",
         "",
-        plan.describe(),
+        recorded_plan(plan, out).describe(),
         _checkpoint_line(Path(plan.checkpoint)),
         f"- test set this run: {generated}",
         "",
