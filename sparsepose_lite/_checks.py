@@ -75,6 +75,17 @@ def check_same_leading(
         )
 
 
+def check_pose(R: Any, t: Any) -> tuple[torch.Tensor, torch.Tensor]:
+    """``R (..., 3, 3)`` and ``t (..., 3)`` as tensors of one dtype with broadcasting leading
+    dimensions; otherwise ``ValueError`` naming the argument."""
+    R = as_tensor(R, "R")
+    t = as_tensor(t, "t", dtype=R.dtype)
+    check_shape(R, "R", (3, 3))
+    check_shape(t, "t", (3,))
+    check_same_leading(R, t, "R", "t", 2, 1)
+    return R, t
+
+
 def writable_folder(path: str | os.PathLike, option: str = "--out") -> Path:
     """``path`` as a :class:`~pathlib.Path` if it is, or can be made, a folder this process may
     write; otherwise ``ValueError`` with one line naming the path, the problem and the fix.

@@ -16,18 +16,25 @@ OpenGL / NeRF (nerfstudio)  camera-to-world 4x4; camera +x right, +y up, +z back
 ==========================  ===================================================================
 
 Every function is batched over leading dimensions. Each is also importable from
-:mod:`sparsepose_lite.cameras` (which names them in ``_CONVERSIONS``).
+:mod:`sparsepose_lite.cameras`.
 """
 
 from __future__ import annotations
 
 import torch
 
-from ._checks import as_tensor, check_finite, check_shape
-from .cameras import _CONVERSIONS, _check_pose, camera_centers, intrinsics_matrix
+from ._checks import as_tensor, check_finite, check_pose, check_shape
+from .intrinsics import intrinsics_matrix
 from .rotations import matrix_to_quaternion, quaternion_to_matrix
 
-__all__ = list(_CONVERSIONS)  # also importable from sparsepose_lite.cameras
+__all__ = [
+    "opencv_from_pytorch3d",
+    "pytorch3d_from_opencv",
+    "colmap_from_opencv",
+    "opencv_from_colmap",
+    "opengl_c2w_from_opencv",
+    "opencv_from_opengl_c2w",
+]
 
 # OpenCV camera axes = FLIP_XY @ PyTorch3D camera axes (x and y flipped, z kept).
 _FLIP_XY = (-1.0, -1.0, 1.0)
@@ -104,7 +111,7 @@ def opencv_from_pytorch3d(
     Returns:
         ``K (..., 3, 3)``, ``R (..., 3, 3)``, ``t (..., 3)``, OpenCV world-to-camera.
     """
-    R, T = _check_pose(R, T)
+    R, T = check_pose(R, T)
     check_finite(R, "R")
     check_finite(T, "T")
     f = as_tensor(focal_length, "focal_length", dtype=R.dtype)
@@ -151,7 +158,7 @@ def pytorch3d_from_opencv(
         ``R (..., 3, 3)``, ``T (..., 3)``, ``focal_length (..., 2)``, ``principal_point (..., 2)``
         (NDC, in ``intrinsics_format``).
     """
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     K = as_tensor(K, "K", dtype=R.dtype)
     check_shape(K, "K", (3, 3))
     check_finite(K, "K")
@@ -182,7 +189,7 @@ def colmap_from_opencv(
     Returns:
         ``qvec (..., 4)`` (w >= 0), ``tvec (..., 3)``, ``params (..., 4)`` = ``fx, fy, cx, cy``.
     """
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     K = as_tensor(K, "K", dtype=R.dtype)
     check_shape(K, "K", (3, 3))
     params = torch.stack([K[..., 0, 0], K[..., 1, 1], K[..., 0, 2] + 0.5, K[..., 1, 2] + 0.5], -1)
@@ -219,11 +226,12 @@ def opengl_c2w_from_opencv(R: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
     This is nerfstudio's ``transforms.json`` ``transform_matrix`` (camera +x right, +y up, looking
     along -z): columns 0-2 are the camera axes in world coordinates, column 3 the centre.
     """
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     flip = torch.tensor(_GL_FROM_CV, dtype=R.dtype, device=R.device)
     c2w = torch.zeros(*R.shape[:-2], 4, 4, dtype=R.dtype, device=R.device)
-    c2w[..., :3, :3] = R.transpose(-1, -2) * flip  # flip columns y and z
-    c2w[..., :3, 3] = camera_centers(R, t)
+    Rt = R.transpose(-1, -2)
+    c2w[..., :3, :3] = Rt * flip  # flip columns y and z
+    c2w[..., :3, 3] = -(Rt @ t[..., None])[..., 0]  # the camera centre, -R^T t
     c2w[..., 3, 3] = 1.0
     return c2w
 

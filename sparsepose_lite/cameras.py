@@ -11,7 +11,8 @@ Conventions (``docs/conventions.md``, sections "Cameras", "Pixel grid", "Canonic
   (:func:`canonicalize`).
 
 The conversions to other conventions (PyTorch3D / CO3D, COLMAP, OpenGL / NeRF) live in
-:mod:`sparsepose_lite.camera_conversions`; their names are importable from here too.
+:mod:`sparsepose_lite.camera_conversions`, and the intrinsics ``K`` in
+:mod:`sparsepose_lite.intrinsics`; their names are importable from here too.
 
 Shapes: ``C`` cameras, ``P`` points; every function is batched over leading dimensions.
 """
@@ -20,17 +21,10 @@ from __future__ import annotations
 
 import torch
 
-from ._checks import as_tensor, check_finite, check_same_leading, check_shape
-
-# The conversions, defined in camera_conversions (which imports this module), importable here.
-_CONVERSIONS = (
-    "opencv_from_pytorch3d",
-    "pytorch3d_from_opencv",
-    "colmap_from_opencv",
-    "opencv_from_colmap",
-    "opengl_c2w_from_opencv",
-    "opencv_from_opengl_c2w",
-)
+from ._checks import as_tensor, check_finite, check_pose, check_shape
+from .camera_conversions import *  # noqa: F403 -- the conversions, importable from here too
+from .camera_conversions import __all__ as _CONVERSIONS
+from .intrinsics import crop_resize_intrinsics, intrinsics_matrix
 
 __all__ = [
     "camera_centers",
@@ -51,25 +45,8 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _CONVERSIONS:
-        from . import camera_conversions
-
-        return getattr(camera_conversions, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 class DegenerateRaysError(ValueError):
     """The principal rays have no unique least-squares intersection (they are all parallel)."""
-
-
-def _check_pose(R: torch.Tensor, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    R = as_tensor(R, "R")
-    t = as_tensor(t, "t", dtype=R.dtype)
-    check_shape(R, "R", (3, 3))
-    check_shape(t, "t", (3,))
-    check_same_leading(R, t, "R", "t", 2, 1)
-    return R, t
 
 
 def camera_centers(R: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
@@ -85,13 +62,13 @@ def camera_centers(R: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
     >>> camera_centers(torch.eye(3), torch.tensor([0.0, 0.0, 2.0])) + 0.0  # + 0.0 clears -0.0
     tensor([ 0.,  0., -2.])
     """
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     return -(R.transpose(-1, -2) @ t[..., None])[..., 0]
 
 
 def transform_points(R: torch.Tensor, t: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     """Apply ``x -> R x + t`` to points ``(..., P, 3)``; ``R (..., 3, 3)``, ``t (..., 3)``."""
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     points = as_tensor(points, "points", dtype=R.dtype)
     check_shape(points, "points", (-1, 3))
     return points @ R.transpose(-1, -2) + t[..., None, :]
@@ -99,7 +76,7 @@ def transform_points(R: torch.Tensor, t: torch.Tensor, points: torch.Tensor) -> 
 
 def invert_pose(R: torch.Tensor, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """The inverse rigid transform: ``(R^T, -R^T t)`` (world-to-camera <-> camera-to-world)."""
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     Rt = R.transpose(-1, -2)
     return Rt, -(Rt @ t[..., None])[..., 0]
 
@@ -108,8 +85,8 @@ def compose_poses(
     R2: torch.Tensor, t2: torch.Tensor, R1: torch.Tensor, t1: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """``T2 @ T1``: first apply ``(R1, t1)``, then ``(R2, t2)``. Returns ``(R2 R1, R2 t1 + t2)``."""
-    R2, t2 = _check_pose(R2, t2)
-    R1, t1 = _check_pose(R1, t1)
+    R2, t2 = check_pose(R2, t2)
+    R1, t1 = check_pose(R1, t1)
     return R2 @ R1, (R2 @ t1[..., None])[..., 0] + t2
 
 
@@ -178,7 +155,7 @@ def principal_rays(R: torch.Tensor, t: torch.Tensor) -> tuple[torch.Tensor, torc
     Returns:
         ``origins (..., 3)``, ``directions (..., 3)`` in world coordinates.
     """
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     return camera_centers(R, t), R[..., 2, :]
 
 
@@ -216,7 +193,7 @@ def principal_ray_intersection(
     >>> principal_ray_intersection(R, t)
     tensor([0.1000, 0.2000, 0.3000])
     """
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     if R.dim() < 3:
         raise ValueError(f"R: expected shape (..., C, 3, 3) with C >= 2, got {tuple(R.shape)}")
     check_finite(R, "R")
@@ -285,7 +262,7 @@ def canonicalize(
         ValueError: the intersection coincides with camera 0 (scale undefined), or see
             :func:`principal_ray_intersection`.
     """
-    R, t = _check_pose(R, t)
+    R, t = check_pose(R, t)
     if R.dim() < 3:
         raise ValueError(f"R: expected shape (..., C, 3, 3), got {tuple(R.shape)}")
     if mask is not None:
@@ -361,47 +338,3 @@ def unproject(
     x_cam = rays * depth[..., None]
     Rinv, tinv = invert_pose(R, t)
     return transform_points(Rinv, tinv, x_cam)
-
-
-def intrinsics_matrix(
-    fx: torch.Tensor | float,
-    fy: torch.Tensor | float,
-    cx: torch.Tensor | float,
-    cy: torch.Tensor | float,
-) -> torch.Tensor:
-    """``K (..., 3, 3)`` from focal lengths and principal point in pixels."""
-    fx, fy, cx, cy = torch.broadcast_tensors(*(as_tensor(v, "K entry") for v in (fx, fy, cx, cy)))
-    K = torch.zeros(*fx.shape, 3, 3, dtype=fx.dtype, device=fx.device)
-    K[..., 0, 0], K[..., 1, 1], K[..., 0, 2], K[..., 1, 2], K[..., 2, 2] = fx, fy, cx, cy, 1.0
-    return K
-
-
-def crop_resize_intrinsics(
-    K: torch.Tensor, box: torch.Tensor, out_size: tuple[int, int]
-) -> torch.Tensor:
-    """Intrinsics after cropping the box ``(x0, y0, x1, y1)`` and resizing it to ``(H, W)``.
-
-    The box is in continuous pixel-edge coordinates: a crop of pixels ``x0 .. x1-1`` is the box
-    ``(x0, y0, x1, y1)``. With OpenCV's pixel centres at integers, a pixel centre ``u`` maps to
-    ``(u + 0.5 - x0) * W / (x1 - x0) - 0.5``, which is what ``torch.nn.functional.interpolate``
-    with ``align_corners=False`` (and ``torchvision``/``kornia`` crops) does to image content.
-
-    Args:
-        K: ``(..., 3, 3)``.
-        box: ``(..., 4)``.
-        out_size: ``(H, W)`` of the resized crop.
-    """
-    K = as_tensor(K, "K")
-    check_shape(K, "K", (3, 3))
-    box = as_tensor(box, "box", dtype=K.dtype)
-    check_shape(box, "box", (4,))
-    H, W = out_size
-    sx = W / (box[..., 2] - box[..., 0])
-    sy = H / (box[..., 3] - box[..., 1])
-    out = K.clone()
-    out[..., 0, 0] = K[..., 0, 0] * sx
-    out[..., 0, 1] = K[..., 0, 1] * sx
-    out[..., 1, 1] = K[..., 1, 1] * sy
-    out[..., 0, 2] = (K[..., 0, 2] + 0.5 - box[..., 0]) * sx - 0.5
-    out[..., 1, 2] = (K[..., 1, 2] + 0.5 - box[..., 1]) * sy - 0.5
-    return out

@@ -59,8 +59,8 @@ def main(args: argparse.Namespace) -> int:
     writable_folder(args.out)
     apply_run_options(args, plotting=True)
     from .fit import FitSettings
-    from .report import method_means
-    from .run import CSV, FIGURE, novel_views
+    from .report import CSV, FIGURE, method_means
+    from .run import novel_views
 
     settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)
     methods = parse_methods(args.methods)

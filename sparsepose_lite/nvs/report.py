@@ -9,7 +9,23 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_report", "method_means", "plot_nvs"]
+__all__ = ["write_report", "method_means", "plot_nvs", "CSV", "FIGURE", "CSV_COLUMNS"]
+
+#: The table and the figure of an ``nvs`` output folder.
+CSV, FIGURE = "nvs.csv", "nvs.png"
+CSV_COLUMNS = (
+    "method", "views", "category", "sequence", "psnr", "ssim", "seconds", "fit_steps",
+    "registered", "rra@15", "cc@0.2", "t@0.2", "rra@15_refined", "cc@0.2_refined",
+)  # fmt: skip
+
+
+def render_name(method: str, views: int, category: str, sequence: str) -> str:
+    """The PNG of ``method``'s held-out renders of one sequence at C = ``views``, in the folder.
+
+    >>> render_name("gt", 3, "mug", "mug_0")
+    'renders/gt__C3__mug__mug_0.png'
+    """
+    return f"renders/{method}__C{views}__{category}__{sequence}.png"
 
 
 def method_means(records: Sequence[dict], key: str) -> dict[str, dict[int, float]]:
@@ -30,19 +46,13 @@ def plot_nvs(records: Sequence[dict], out: Path, methods: Sequence[str]):
     import matplotlib.pyplot as plt
     from PIL import Image
 
-    from .run import render_name
-
     methods = [m for m in methods if any(r["method"] == m for r in records)]
     C_max = max(int(r["views"]) for r in records)
     first = next(r for r in records if int(r["views"]) == C_max)
-
-    class _Case:  # what render_name reads
-        views, category, sequence_name = C_max, first["category"], first["sequence"]
-
     rows = [("truth", "truth")] + [(m, m) for m in methods]
     images = []
     for label, name in rows:
-        path = out / render_name(name, _Case)
+        path = out / render_name(name, C_max, first["category"], first["sequence"])
         images.append((label, np.asarray(Image.open(path)) if path.is_file() else None))
     fig = plt.figure(figsize=(10, 2.6 + 0.9 * len(rows)), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[2.6, 0.9 * len(rows)])
@@ -75,7 +85,6 @@ def write_report(records: Sequence[dict], out: Path, methods: Sequence[str]) -> 
     import matplotlib.pyplot as plt
 
     from ..files import atomic_write_bytes, write_csv
-    from .run import CSV, CSV_COLUMNS, FIGURE
 
     if not records:
         return

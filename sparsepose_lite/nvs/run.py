@@ -23,18 +23,16 @@ import torch
 
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
+from .report import CSV_COLUMNS, render_name, write_report
 
-#: The settings file, records, table and figure of an ``nvs`` output folder.
-CONFIG, RECORDS, CSV, FIGURE = "nvs.json", "records.jsonl", "nvs.csv", "nvs.png"
+#: The settings file and the records of an ``nvs`` output folder (the table and the figure:
+#: :mod:`~.report`).
+CONFIG, RECORDS = "nvs.json", "records.jsonl"
 #: ``gt`` is the true cameras of the inputs (the upper bound); the others are registry names.
 GROUND_TRUTH = "gt"
 DEFAULT_METHODS = [
     "gt", "identity", "init", "sparsepose-sync", "search", "sparsepose-search", "opencv", "colmap"
 ]  # fmt: skip
-CSV_COLUMNS = (
-    "method", "views", "category", "sequence", "psnr", "ssim", "seconds", "fit_steps",
-    "registered", "rra@15", "cc@0.2", "t@0.2", "rra@15_refined", "cc@0.2_refined",
-)  # fmt: skip
 
 
 def held_out_positions(frames: int, inputs: Sequence[int], count: int) -> list[int]:
@@ -103,10 +101,6 @@ def png_bytes(images: torch.Tensor) -> bytes:
     return buf.getvalue()
 
 
-def render_name(method: str, case: EvaluationCase) -> str:
-    return f"renders/{method}__C{case.views}__{case.category}__{case.sequence_name}.png"
-
-
 def nvs_task(problems, case, name, model, settings, size, heldout, ckpt_sha, out, log) -> dict:
     """One task (module docstring): the record, with the renders written to ``out``."""
     from ..files import atomic_write_bytes
@@ -141,8 +135,9 @@ def nvs_task(problems, case, name, model, settings, size, heldout, ckpt_sha, out
     t_ref = torch.zeros(case.views, 3, dtype=torch.float64)
     R_ref[reg], t_ref[reg] = R_fit.double(), t_fit.double()
     refined = camera_metrics(R_ref, t_ref, R_gt, t_gt, reg)
-    atomic_write_bytes(out / render_name(name, case), png_bytes(renders))
-    truth_png = out / render_name("truth", case)
+    where = (case.views, case.category, case.sequence_name)
+    atomic_write_bytes(out / render_name(name, *where), png_bytes(renders))
+    truth_png = out / render_name("truth", *where)
     if not truth_png.is_file():
         atomic_write_bytes(truth_png, png_bytes(truth))
     keep = ("method", "views", "category", "sequence", "frame_numbers", "registered", "error")
@@ -200,7 +195,6 @@ def novel_views(
     from ..evaluation.records import record_key
     from ..evaluation.run import resolve_checkpoint, root_categories
     from ..files import append_jsonl, check_resume_manifest, read_jsonl
-    from .report import write_report
 
     root, out = Path(data), Path(out)
     if sequences < 1:

@@ -22,7 +22,7 @@ What it does, in order:
    :func:`sparsepose_lite.baselines.get_method`) what it wants (:mod:`~.views`): square crops
    around the object for the learned methods (from ``--masks``, or the centred square, a
    guess), full frames for the classical ones, ``K`` following every crop and resize exactly.
-4. Reports each photo's pose with its own ``K`` (:class:`~.run.PredictedPoses`) and writes
+4. Reports each photo's pose with its own ``K`` (:class:`~.poses.PredictedPoses`) and writes
    (:mod:`~.exports`) ``cameras.json``, a COLMAP text model, nerfstudio's ``transforms.json``
    and ``cameras.png`` (:mod:`~.picture`).
 
@@ -46,8 +46,8 @@ DEFAULT_METHOD = "sparsepose-sync"
 
 _LAZY = {
     "EXPORTS": "exports",
-    "PhotoCamera": "run",
-    "PredictedPoses": "run",
+    "PhotoCamera": "poses",
+    "PredictedPoses": "poses",
     "predict_folder": "run",
     "write_exports": "exports",
 }

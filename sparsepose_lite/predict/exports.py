@@ -30,8 +30,11 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from .._checks import writable_folder
 from ..camera_conversions import colmap_from_opencv, opengl_c2w_from_opencv
-from .run import PredictedPoses
+from ..files import atomic_write_bytes, dumps_json
+from .picture import cameras_png
+from .poses import PredictedPoses
 
 __all__ = [
     "EXPORTS",
@@ -158,10 +161,6 @@ def write_exports(poses: PredictedPoses, out: str | os.PathLike) -> list[Path]:
     Raises:
         ValueError: ``out`` is not a folder this process can write (checked first).
     """
-    from .._checks import writable_folder
-    from ..files import atomic_write_bytes, dumps_json
-    from .picture import cameras_png
-
     out = writable_folder(out)
     contents = {k: v.encode("utf-8") for k, v in colmap_model(poses).items()}
     contents["cameras.json"] = dumps_json(cameras_json(poses, out), indent=1)

@@ -17,7 +17,7 @@ import io
 
 import numpy as np
 
-from .run import PredictedPoses
+from .poses import PredictedPoses
 
 __all__ = ["frustum_scale", "cameras_png", "TEXTURE_SIDE"]
 

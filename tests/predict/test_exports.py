@@ -124,7 +124,7 @@ def test_a_failed_export_leaves_the_earlier_files_whole(tmp_path, monkeypatch):
     def broken(_):
         raise RuntimeError("the picture failed")
 
-    monkeypatch.setattr("sparsepose_lite.predict.picture.cameras_png", broken)
+    monkeypatch.setattr(exports, "cameras_png", broken)
     with pytest.raises(RuntimeError):
         exports.write_exports(poses, out)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
