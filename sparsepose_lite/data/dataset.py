@@ -258,7 +258,21 @@ class CO3DDataset(_Sampler, torch.utils.data.Dataset):
     def __getitem__(self, index: int) -> dict[str, Any]:
         seq = self.sequences[index]
         rng = self._rng(index, f"{seq.category}/{seq.sequence_name}")
-        idx = self._draw(rng, len(seq))
+        return self.views_at(index, self._draw(rng, len(seq)), rng)
+
+    def views_at(
+        self, index: int, positions: Sequence[int], rng: np.random.Generator | None = None
+    ) -> dict[str, Any]:
+        """The sample of sequence ``index`` made of its frames at ``positions`` (in its orbit,
+        in that order) rather than drawn: the same keys and crops as an item.
+
+        Args:
+            index: the sequence's position in :attr:`sequences`.
+            positions: frame positions in the sequence, ``(C,)``.
+            rng: the crop jitter's generator (train mode only).
+        """
+        seq = self.sequences[index]
+        idx = np.asarray(positions, dtype=np.int64)
         recs = [seq.frames[i] for i in idx]
         views = [self._load_view(r) for r in recs]
         sample = assemble_views(

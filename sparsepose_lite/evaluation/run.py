@@ -13,7 +13,7 @@ import os
 import time
 import warnings
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -93,36 +93,70 @@ def plan_tasks(
     sequences: int,
     done: dict[tuple, dict],
     checkpoint_sha: str | None,
+    per_category: bool = True,
 ) -> tuple[list[tuple], list[tuple[EvaluationCase, str]]]:
-    """The records the evaluation consists of, and those still to make.
+    """The records a run consists of, and those still to make (what a resumed run skips).
+
+    Args:
+        problems, views: the cases (:meth:`~.problems.EvaluationProblems.cases`) of each C.
+        methods: the names the records are made by, in order.
+        sequences: sequences per category (``per_category``), or in all.
+        done: the records found, by :func:`~.records.record_key`.
+        checkpoint_sha: the checkpoint of this run's learned methods.
 
     Returns:
         ``(selected, tasks)``: the record keys (:func:`~.records.record_key`) in order, and the
-        ``(case, method)`` pairs whose record is missing from ``done`` (or, for a learned
-        method, was made with another checkpoint).
+        ``(case, method)`` pairs whose record is missing from ``done`` or was made with another
+        checkpoint than ``checkpoint_sha`` (a record without one, of a method that needs none,
+        is never stale).
     """
-    from ..baselines import method_info
-
     selected, tasks = [], []
     for C in views:
-        cases = problems.cases(C, sequences)
+        cases = problems.cases(C, sequences, per_category=per_category)
         for case in cases:
             for name in methods:
                 key = (name, C, case.category, case.sequence_name)
                 selected.append(key)
-                fresh = key in done and (
-                    not method_info(name).needs_checkpoint
-                    or done[key].get("checkpoint") == checkpoint_sha
-                )
-                if not fresh:
+                if key not in done or done[key].get("checkpoint", checkpoint_sha) != checkpoint_sha:
                     tasks.append((case, name))
         counts = Counter(case.category for case in cases)
         short = [c for c in problems.categories if counts[c] < sequences]
-        if short:
+        if per_category and short:
             warnings.warn(
                 f"C = {C}: fewer than {sequences} usable sequences in {short}", stacklevel=3
             )
+        elif not per_category and len(cases) < sequences:
+            warnings.warn(f"C = {C}: fewer than {sequences} usable sequences", stacklevel=3)
     return selected, tasks
+
+
+def run_tasks(
+    tasks: Sequence[tuple[EvaluationCase, str]],
+    run: Callable[[EvaluationCase, str, Callable[[str], None]], dict[str, Any]],
+    records: Path,
+    done: dict[tuple, dict],
+    total: int,
+    desc: str,
+    unit: str,
+    progress: bool = True,
+) -> None:
+    """Make the record of each ``(case, name)`` of ``tasks`` by ``run(case, name, log)``,
+    appending it to ``records`` as it finishes and adding it to ``done``, under a tqdm bar of
+    ``total`` records (those not in ``tasks`` count as finished)."""
+    from tqdm import tqdm
+
+    from ..files import append_jsonl
+
+    with tqdm(
+        total=total, initial=total - len(tasks), unit=unit, desc=desc, disable=not progress,
+        dynamic_ncols=True,
+    ) as bar:  # fmt: skip
+        for case, name in tasks:
+            bar.set_postfix_str(f"{name} {case.name}")
+            record = run(case, name, bar.write)
+            append_jsonl(records, record)
+            done[record_key(record)] = record
+            bar.update(1)
 
 
 def run_task(
@@ -206,10 +240,8 @@ def evaluate(
         ``summary.json``'s content: ``config``, ``methods``, ``views``, ``holds`` (what the
         root's evaluated categories are), ``checkpoint`` and ``results``.
     """
-    from tqdm import tqdm
-
     from ..baselines import get_method, method_info
-    from ..files import append_jsonl, check_resume_manifest, read_jsonl
+    from ..files import check_resume_manifest, read_jsonl
     from .reports import write_reports
 
     root, out = Path(data), Path(out)
@@ -230,19 +262,11 @@ def evaluate(
     models = {m: get_method(m, checkpoint=weights, **options.get(m, {})) for m in methods}
     problems = EvaluationProblems(root, cats, seed)
     selected, tasks = plan_tasks(problems, methods, views, sequences, done, ckpt_sha)
-    with tqdm(
-        total=len(selected),
-        initial=len(selected) - len(tasks),
-        unit="seq",
-        desc="evaluate",
-        disable=not progress,
-        dynamic_ncols=True,
-    ) as bar:
-        for case, name in tasks:
-            record = run_task(problems, case, name, models[name], ckpt_sha, log=bar.write)
-            append_jsonl(out / RECORDS, record)
-            done[record_key(record)] = record
-            bar.update(1)
+
+    def run(case: EvaluationCase, name: str, log) -> dict[str, Any]:
+        return run_task(problems, case, name, models[name], ckpt_sha, log=log)
+
+    run_tasks(tasks, run, out / RECORDS, done, len(selected), "evaluate", "seq", progress)
     summary = {
         "config": config,
         "methods": list(methods),

@@ -4,7 +4,9 @@ Each (method, C, sequence) is one task: the method's poses of the C input views 
 :func:`sparsepose_lite.evaluation.run.run_task`, so exactly what ``evaluate`` gives and scores),
 a field fit from them (:func:`~.fit.fit_field`), and the held-out frames rendered and scored.
 A task's record is appended to ``records.jsonl`` as it finishes, with its renders as a PNG in
-``renders/``; a rerun with the same settings skips the records it finds.
+``renders/``; a rerun with the same settings skips the records it finds (the tasks are planned
+and run as ``evaluate``'s: :func:`~sparsepose_lite.evaluation.run.plan_tasks`,
+:func:`~sparsepose_lite.evaluation.run.run_tasks`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ import numpy as np
 import torch
 
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
+from ..evaluation.records import record_key, scored_record
+from ..evaluation.run import plan_tasks, resolve_checkpoint, root_categories, run_task, run_tasks
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
 from .report import CSV_COLUMNS, render_name, write_report
 
@@ -49,24 +53,13 @@ def held_out_positions(frames: int, inputs: Sequence[int], count: int) -> list[i
 
 def case_views(problems: EvaluationProblems, case: EvaluationCase, positions, size: int) -> dict:
     """Object-centred crops at ``size`` of frames ``positions`` of the case's sequence, with
-    their masks and cameras (:func:`sparsepose_lite.data.crops.assemble_views`, as the
-    dataset crops)."""
-    from ..data.crops import assemble_views
-
-    ds = problems.dataset(case.views, size)
-    seq = case.sequence
-    views = [ds._load_view(seq.frames[int(i)]) for i in positions]
-    idx = list(map(int, positions))
-    return assemble_views(
-        [v[0] for v in views], [v[1] for v in views], seq.K[idx], seq.R[idx], seq.t[idx], size
-    )
+    their masks and cameras, as the dataset crops
+    (:meth:`sparsepose_lite.data.CO3DDataset.views_at`)."""
+    return problems.dataset(case.views, size).views_at(case.index, positions)
 
 
 def start_poses(problems, case, name, model, checkpoint_sha, log) -> dict[str, Any]:
     """The evaluation record of ``name``'s poses on ``case`` (``gt``: the true cameras)."""
-    from ..evaluation.records import scored_record
-    from ..evaluation.run import run_task
-
     if name != GROUND_TRUTH:
         return run_task(problems, case, name, model, checkpoint_sha, log=log)
     s = problems.sample(case)
@@ -189,12 +182,8 @@ def novel_views(
         seed: the evaluation seed (which views, their order).
         progress: show a tqdm bar.
     """
-    from tqdm import tqdm
-
     from ..baselines import get_method, method_info
-    from ..evaluation.records import record_key
-    from ..evaluation.run import resolve_checkpoint, root_categories
-    from ..files import append_jsonl, check_resume_manifest, read_jsonl
+    from ..files import check_resume_manifest, read_jsonl
 
     root, out = Path(data), Path(out)
     if sequences < 1:
@@ -221,33 +210,17 @@ def novel_views(
     weights = ckpt["path"] if ckpt else None
     models = {m: get_method(m, checkpoint=weights) for m in registry}
     problems = EvaluationProblems(root, cats, seed)
-    selected, tasks = [], []
-    for C in views:
-        cases = problems.cases(C, sequences, per_category=False)
-        for case in cases:
-            for name in methods:
-                key = (name, C, case.category, case.sequence_name)
-                selected.append(key)
-                fresh = key in done and (
-                    name == GROUND_TRUTH
-                    or not method_info(name).needs_checkpoint
-                    or done[key].get("checkpoint") == ckpt_sha
-                )
-                if not fresh:
-                    tasks.append((case, name))
-    with tqdm(
-        total=len(selected), initial=len(selected) - len(tasks), unit="fit", desc="nvs",
-        disable=not progress, dynamic_ncols=True,
-    ) as bar:  # fmt: skip
-        for case, name in tasks:
-            bar.set_postfix_str(f"{name} {case.name}")
-            record = nvs_task(
-                problems, case, name, models.get(name), settings, image_size, heldout,
-                ckpt_sha, out, bar.write,
-            )  # fmt: skip
-            append_jsonl(out / RECORDS, record)
-            done[record_key(record)] = record
-            bar.update(1)
+    selected, tasks = plan_tasks(
+        problems, methods, views, sequences, done, ckpt_sha, per_category=False
+    )
+
+    def run(case: EvaluationCase, name: str, log) -> dict[str, Any]:
+        return nvs_task(
+            problems, case, name, models.get(name), settings, image_size, heldout, ckpt_sha,
+            out, log,
+        )  # fmt: skip
+
+    run_tasks(tasks, run, out / RECORDS, done, len(selected), "nvs", "fit", progress)
     records = [done[k] for k in selected if k in done]
     write_report(records, out, methods)
     return records

@@ -109,6 +109,17 @@ def test_eval_is_fixed_and_order_shuffled(fake_root):
         assert g.min() >= 2 and g.max() <= 3
 
 
+def test_views_at_is_an_item_of_the_frames_given(fake_root):
+    ds = CO3DDataset(fake_root, num_views=5, image_size=24, mode="eval", seed=7)
+    item = ds[1]
+    picked = ds.views_at(1, item["frame_indices"].tolist())
+    assert sorted(picked) == sorted(item)
+    for key in ("images", "masks", "K", "R", "t", "frame_numbers"):
+        assert torch.equal(picked[key], item[key]), key
+    other = ds.views_at(1, [0, 2])
+    assert other["frame_indices"].tolist() == [0, 2] and other["images"].shape == (2, 3, 24, 24)
+
+
 def test_train_draws_vary_with_epoch_and_respect_range(fake_root):
     ds = CO3DDataset(fake_root, num_views=(3, 6), image_size=24, mode="train", seed=1)
     Cs, first = set(), ds[0]["frame_indices"]

@@ -135,6 +135,22 @@ def test_an_interrupted_run_resumes_without_recomputing(root, tmp_path, probe):
     assert {r["sequences"] for r in _rows(out)} == {"2"}
 
 
+def test_the_plan_skips_what_is_done_with_this_checkpoint(root):
+    from sparsepose_lite.evaluation.problems import EvaluationProblems
+    from sparsepose_lite.evaluation.run import plan_tasks
+
+    problems = EvaluationProblems(root, None, 0)
+    selected, tasks = plan_tasks(problems, ["gt", "sparsepose"], [3], 1, {}, "new")
+    assert len(selected) == len(tasks) == 2 * len(problems.categories)
+    done = {selected[0]: {}, selected[1]: {"checkpoint": "old"}, selected[3]: {"checkpoint": "new"}}
+    _, tasks = plan_tasks(problems, ["gt", "sparsepose"], [3], 1, done, "new")
+    assert [(c.category, m) for c, m in tasks] == [(k[2], k[0]) for k in selected[1:3]]
+    selected, _ = plan_tasks(problems, ["gt"], [3], 3, {}, None, per_category=False)
+    assert len(selected) == 3 and len({k[2] for k in selected}) > 1  # in turn over categories
+    with pytest.warns(UserWarning, match="C = 3: fewer than 9 usable sequences"):
+        plan_tasks(problems, ["gt"], [3], 9, {}, None, per_category=False)
+
+
 def test_full_frames_are_rerendered_at_the_methods_size(root, tmp_path, probe):
     from sparsepose_lite.data.co3d import load_category
 
