@@ -135,3 +135,49 @@ def test_a_root_without_a_train_split_or_its_set_lists_is_named(tmp_path):
         FileNotFoundError, match="set_lists_fewview_dev.json not found; .*--data-subset"
     ):
         train(tiny_config(data=SAMPLE, data_subset="fewview_dev"), tmp_path / "b", progress=False)
+
+
+# ----------------------------------------------------------------------------- the view head
+
+
+@pytest.mark.slow
+def test_the_view_head_stage_trains_and_resumes(tmp_path, monkeypatch, capsys):
+    import torch
+
+    import sparsepose_lite.search.view_head as head_module
+    import sparsepose_lite.train.view_head as vh
+    from sparsepose_lite.model import shipped_checkpoint
+
+    metrics = vh.view_head_metrics
+    monkeypatch.setattr(vh, "view_head_metrics", lambda head, sequences: metrics(head, 2))
+    loss, steps, stop_at = head_module.view_head_loss, [], [2]
+
+    def counted_loss(*args, **kw):
+        steps.append(len(steps) + 1)
+        if steps[-1] in stop_at:
+            raise KeyboardInterrupt  # as Ctrl-C: the run saves its checkpoint and stops
+        return loss(*args, **kw)
+
+    monkeypatch.setattr(head_module, "view_head_loss", counted_loss)
+    out = tmp_path / "run"
+    argv = ["train", "--stage", "view-head", "--init-from", str(shipped_checkpoint())]
+    argv += ["--out", str(out), "--steps", "3", "--batch-size", "1", "--no-progress"]
+    assert main(argv) == 130
+    assert torch.load(out / "checkpoint.pt", weights_only=True)["step"] == 1
+    stop_at.clear()
+    assert main([*argv, "--resume"]) == 0
+    assert len(steps) == 4  # the resumed run made steps 2 and 3 only
+    assert torch.load(out / "checkpoint.pt", weights_only=True)["step"] == 3
+    assert "trained 3 steps" in capsys.readouterr().out
+    assert (out / "model.pt").is_file()
+
+
+def test_the_view_head_stage_refuses_the_pose_stages_options(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["train", "--stage", "view-head", "--init-from", "model.pt", "--out", str(out)]
+    given = ["--device", "cuda", "--image-size", "96", "--data", SAMPLE, "--workers", "0"]
+    assert main([*argv, *given, "--preset", "quick", "--steps", "5"]) == 2  # quick: the default
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("sparsepose-lite train: error: "), err
+    assert "does not use --device, --image-size, --data, --workers (" in err, err
+    assert not out.exists()

@@ -233,10 +233,34 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The options of the pose stage that ``--stage view-head`` has no use for: it trains on new
+#: frames of the synthetic world every step, at its head's own size, on the CPU.
+POSE_STAGE_ONLY = (
+    "device", "preset", "curriculum", "image_size", "views", "data", "on_the_fly", "workers",
+    "data_subset", "encoder", "train_only", "refine_start",
+)  # fmt: skip
+
+
+def given_options(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:
+    """The flags among ``names`` (argparse dests) that ``args`` holds at other than their
+    defaults, as typed (``--image-size``)."""
+    reference = argparse.ArgumentParser()
+    configure_parser(reference)
+    return [
+        "--" + n.replace("_", "-") for n in names if getattr(args, n) != reference.get_default(n)
+    ]
+
+
 def _main_view_head(args: argparse.Namespace) -> int:
     """``train --stage view-head``: :func:`sparsepose_lite.train.view_head.train_view_head`."""
     from .view_head import ViewHeadConfig, train_view_head
 
+    unused = given_options(args, POSE_STAGE_ONLY)
+    if unused:
+        raise ValueError(
+            f"--stage view-head does not use {', '.join(unused)} (it trains on new frames of the "
+            "synthetic world at its head's size, on the CPU); leave them out"
+        )
     if not args.init_from:
         raise ValueError("--stage view-head needs --init-from MODEL (e.g. the shipped checkpoint)")
     if not Path(args.init_from).is_file():
