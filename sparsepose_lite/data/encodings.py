@@ -1,4 +1,5 @@
-"""CO3D's file encodings: gzip JSON (``.jgz``), RGB images, masks and depth maps.
+"""CO3D's file encodings: gzip JSON (``.jgz``), RGB images, masks and depth maps, and the
+decoding of an image of any mode to RGB (:func:`rgb_float`).
 
 * RGB as JPEG or PNG; masks as uint8 PNG of ``P(foreground) * 255``; depth as a 16-bit PNG
   whose uint16 values are the bits of float16 ``depth / scale_adjustment``; annotations as
@@ -108,6 +109,59 @@ def encode_depth(depth: np.ndarray, scale_adjustment: float = 1.0) -> bytes:
     return encode_png(d.astype(np.float16).view(np.uint16))
 
 
+# ----------------------------------------------------------------------------- decoding
+
+#: The 16-bit modes of Pillow (16-bit grayscale PNG and TIFF): values divided by 65535.
+MODES_16BIT = ("I;16", "I;16L", "I;16B", "I;16N")
+#: The modes wider than 8 bits per channel, which Pillow's ``convert("RGB")`` clips at 255.
+WIDE_MODES = (*MODES_16BIT, "I", "F")
+
+
+def rgb_float(img) -> np.ndarray:
+    """The pixels of a PIL image as float32 ``(H, W, 3)`` RGB in [0, 1], whatever its mode.
+
+    * 8-bit modes (``1``, ``L``, ``P``, ``RGB``, ``CMYK``, ``YCbCr``, ...) as Pillow converts
+      them to RGB, divided by 255: grayscale repeated, a palette expanded, an alpha channel
+      (``LA``, ``PA``, ``RGBA``) dropped.
+    * 16-bit grayscale (:data:`MODES_16BIT`) divided by 65535.
+    * 32-bit integers (``I``) divided by 65535 when they are all within 0..65535 (a 16-bit
+      image held as ``I``); otherwise scaled by the image's own range, ``(x - min) / (max -
+      min)``.
+    * 32-bit floats (``F``) as they are when all within [0, 1]; otherwise scaled by the
+      image's own range, as ``I``.
+
+    Pillow's own ``convert("RGB")`` clips the wider modes (:data:`WIDE_MODES`) at 255, which
+    makes most 16-bit images all white.
+
+    Raises:
+        ValueError: a float image with NaN or infinite values.
+
+    >>> from PIL import Image
+    >>> gray16 = Image.fromarray(np.array([[0, 32768, 65535]], dtype=np.uint16))
+    >>> gray16.mode, rgb_float(gray16)[0, :, 0].round(3).tolist()
+    ('I;16', [0.0, 0.5, 1.0])
+    """
+    if img.mode not in WIDE_MODES:
+        return np.asarray(img.convert("RGB"), dtype=np.float32) / 255.0
+    x = np.asarray(img, dtype=np.float64)
+    if img.mode == "F" and not np.isfinite(x).all():
+        raise ValueError("a float image with NaN or infinite values")
+    lo, hi = (float(x.min()), float(x.max())) if x.size else (0.0, 1.0)
+    if img.mode in MODES_16BIT or (img.mode == "I" and lo >= 0 and hi <= 65535):
+        x = x / 65535.0
+    elif not (img.mode == "F" and lo >= 0 and hi <= 1):
+        x = (x - lo) / (hi - lo) if hi > lo else np.zeros_like(x)
+    return np.repeat(x.astype(np.float32)[..., None], 3, axis=-1)
+
+
+def rgb_uint8(img) -> np.ndarray:
+    """:func:`rgb_float` as uint8 ``(H, W, 3)`` (rounded; 8-bit modes exactly as Pillow
+    converts them to RGB)."""
+    if img.mode not in WIDE_MODES:
+        return np.asarray(img.convert("RGB"))
+    return (rgb_float(img) * 255.0 + 0.5).astype(np.uint8)
+
+
 def _open_image(path: Path, field_name: str):
     from PIL import Image, UnidentifiedImageError
 
@@ -124,9 +178,10 @@ def _open_image(path: Path, field_name: str):
 
 
 def load_image(path: str | os.PathLike, field_name: str = "image.path") -> np.ndarray:
-    """Read an RGB image as uint8 ``(H, W, 3)``; errors name the file and the annotation field."""
+    """Read an image as uint8 ``(H, W, 3)`` RGB (any mode, :func:`rgb_uint8`); errors name the
+    file and the annotation field."""
     with _open_image(Path(path), field_name) as img:
-        return np.asarray(img.convert("RGB"))
+        return rgb_uint8(img)
 
 
 def load_mask(path: str | os.PathLike, field_name: str = "mask.path") -> np.ndarray:

@@ -33,6 +33,7 @@ from PIL import Image, UnidentifiedImageError
 from .. import __version__
 from .._checks import load_torch_file
 from ..cameras import crop_resize_intrinsics
+from ..data.encodings import rgb_float
 from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
 from .sparsepose import SparsePose
 from .synchronise import synchronised_poses
@@ -159,12 +160,13 @@ FLOAT_RANGE = (-0.5, 1.5)
 
 
 def _read_image_file(path: str | os.PathLike, i: int) -> np.ndarray:
-    """An image file as ``(H, W, 3)`` uint8 RGB (grayscale, palette and RGBA converted)."""
+    """An image file as float32 ``(H, W, 3)`` RGB in [0, 1], any mode
+    (:func:`~sparsepose_lite.data.encodings.rgb_float`)."""
     if not Path(path).is_file():
         raise FileNotFoundError(f"image {i}: no such file: {path}")
     try:
         with Image.open(path) as im:
-            return np.array(im.convert("RGB"))  # a copy: writable
+            return rgb_float(im)
     except (UnidentifiedImageError, OSError, ValueError) as err:
         raise ValueError(f"image {i}: {path}: not a readable image ({err})") from None
 
@@ -172,14 +174,16 @@ def _read_image_file(path: str | os.PathLike, i: int) -> np.ndarray:
 def _as_image(img: Any, i: int) -> torch.Tensor:
     """One image as float ``(3, H, W)`` in [0, 1].
 
-    Accepts a file path or a PIL image (converted to RGB: grayscale repeated, alpha dropped),
+    Accepts a file path or a PIL image of any mode (converted to RGB: grayscale repeated,
+    alpha dropped, 16-bit and float images scaled to [0, 1]:
+    :func:`~sparsepose_lite.data.encodings.rgb_float`),
     or a torch/numpy array ``(3, H, W)`` / ``(H, W, 3)`` or grayscale ``(H, W)`` /
     ``(1, H, W)`` / ``(H, W, 1)`` (repeated to RGB), uint8 (divided by 255) or float in [0, 1].
     """
     if isinstance(img, (str, os.PathLike)):
         img = _read_image_file(img, i)
     elif isinstance(img, Image.Image):
-        img = np.array(img.convert("RGB"))
+        img = rgb_float(img)
     x = img if isinstance(img, torch.Tensor) else torch.as_tensor(np.asarray(img))
     if x.dim() == 2:
         x = x[None]

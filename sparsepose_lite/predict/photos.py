@@ -3,7 +3,8 @@ and the masks of ``--masks``.
 
 A photo is read once: its pixels as stored (the EXIF orientation tag is not applied, as COLMAP
 and nerfstudio read them too, so that the poses and ``K`` are those of the stored pixel grid),
-converted to RGB (grayscale repeated, palette expanded, an alpha channel dropped), and
+converted to RGB (grayscale repeated, palette expanded, an alpha channel dropped, 16-bit and
+float images scaled to 8 bits: :func:`sparsepose_lite.data.encodings.rgb_float`), and
 downscaled by a whole factor when its longer side is past :data:`MAX_SIDE`. The downscale
 averages ``f x f`` blocks (``PIL.Image.reduce``) after dropping the last ``W mod f`` columns
 and ``H mod f`` rows, so the intrinsics follow exactly:
@@ -29,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
+
+from ..data.encodings import rgb_uint8
 
 __all__ = [
     "IMAGE_SUFFIXES",
@@ -199,7 +202,7 @@ def read_photo(path: str | os.PathLike, max_side: int = MAX_SIDE) -> Photo:
         raise ValueError(f"{path}: {W}x{H} pixels is too small to be a photo")
     exif = _exif_tags(im)
     factor = downscale_factor((H, W), max_side)
-    pixels = np.array(_reduce(im.convert("RGB"), factor))
+    pixels = np.array(_reduce(Image.fromarray(rgb_uint8(im)), factor))
     im.close()
     return Photo(path, (H, W), pixels, factor, exif)
 
@@ -220,7 +223,8 @@ def read_mask(path: str | os.PathLike, photo: Photo) -> np.ndarray:
             f"{path}: the mask is {im.size[0]}x{im.size[1]} pixels, its photo {photo.name} "
             f"{photo.size[1]}x{photo.size[0]}; give masks of the photos' own size"
         )
-    gray = im.getchannel("A") if im.mode in ("RGBA", "LA", "PA") else im.convert("L")
+    alpha = im.mode in ("RGBA", "LA", "PA")
+    gray = im.getchannel("A") if alpha else Image.fromarray(rgb_uint8(im)).convert("L")
     im.close()
     return np.asarray(_reduce(gray, photo.factor), dtype=np.float32) / 255.0
 

@@ -291,3 +291,14 @@ def test_grayscale_arrays_are_repeated_to_rgb(model, spy):
         predict_poses(model, [rgb, torch.rand(2, 32, 32)], _K(2))
     with pytest.raises(ValueError, match=r"^image 0: dtype torch.int64 is not supported"):
         predict_poses(model, [torch.zeros(3, 32, 32, dtype=torch.int64), rgb], _K(2))
+
+
+def test_16_bit_image_files_and_pil_images_are_scaled_to_0_1(model, spy, tmp_path):
+    levels = np.random.default_rng(0).integers(0, 65536, (32, 32), dtype=np.uint16)
+    Image.fromarray(levels).save(tmp_path / "deep.png")  # mode I;16
+    Image.fromarray(_rgb(1)).save(tmp_path / "rgb.png")
+    predict_poses(model, [tmp_path / "deep.png", tmp_path / "rgb.png"], _K(2))
+    expected = torch.from_numpy(levels / 65535.0).float().expand(3, 32, 32)
+    torch.testing.assert_close(spy["images"][0, 0], expected, rtol=0, atol=1e-6)
+    predict_poses(model, [Image.open(tmp_path / "deep.png"), tmp_path / "rgb.png"], _K(2))
+    torch.testing.assert_close(spy["images"][0, 0], expected, rtol=0, atol=1e-6)

@@ -104,3 +104,14 @@ def test_masks_are_their_alpha_or_gray_level_at_the_photos_grid(tmp_path):
         find_mask(tmp_path / "other", photo)
     with pytest.raises(FileNotFoundError, match="--masks .*: no such folder"):
         find_mask(tmp_path / "missing", photo)
+
+
+def test_a_16_bit_photo_and_mask_keep_their_gray_levels(tmp_path):
+    gray = np.repeat(np.linspace(0, 65535, 8).round().astype(np.uint16)[None], 4, axis=0)
+    Image.fromarray(gray).save(tmp_path / "g.png")  # mode I;16, not all white
+    photo = read_photo(tmp_path / "g.png")
+    expected = np.round(gray / 257.0).astype(np.uint8)
+    np.testing.assert_array_equal(photo.pixels, np.repeat(expected[..., None], 3, -1))
+    assert 127 <= photo.pixels[0, 4, 0] <= 147  # the middle is grey
+    mask = read_mask(tmp_path / "g.png", photo)
+    np.testing.assert_allclose(mask, expected / 255.0, atol=1e-6)
