@@ -135,3 +135,36 @@ def test_a_root_without_a_train_split_or_its_set_lists_is_named(tmp_path):
         FileNotFoundError, match="set_lists_fewview_dev.json not found; .*--data-subset"
     ):
         train(tiny_config(data=SAMPLE, data_subset="fewview_dev"), tmp_path / "b", progress=False)
+
+
+# ----------------------------------------------------------------------------- resuming
+
+
+def test_resume_with_other_settings_is_refused_naming_them(tmp_path, monkeypatch, capsys):
+    import sparsepose_lite.train.cli as train_cli
+
+    # the preset's flags on a tiny model and schedule, so that the run takes seconds
+    monkeypatch.setattr(
+        train_cli,
+        "get_run_preset",
+        lambda name, **kw: tiny_config(**{"steps": 1, "eval_every": 100, **kw}),
+    )
+    run = str(tmp_path / "run")
+    argv = ["train", "--out", run, "--no-progress", "--lr", "0.002"]
+    assert main(argv) == 0
+    first = (tmp_path / "run" / "config.json").read_bytes()
+    capsys.readouterr()
+    for option, old, new in (
+        (["--lr", "0.01"], "0.002", "0.01"),
+        (["--batch-size", "3"], "2", "3"),
+        (["--views", "3-5"], "[3, 4]", "[3, 5]"),
+    ):
+        assert main([*argv, "--resume", *option]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and err.startswith("sparsepose-lite train: error: "), err
+        assert "holds a training run with other settings (old -> new: " in err, err
+        key = option[0][2:].replace("-", "_")
+        assert f"{key}: {old} -> {new})" in err, err
+        assert "use the same settings to resume, or a new --out" in err, err
+    assert (tmp_path / "run" / "config.json").read_bytes() == first
+    assert main([*argv, "--resume"]) == 0  # the same settings resume

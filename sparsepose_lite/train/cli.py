@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from ..files import check_resume_manifest
 from .config import RUN_PRESETS, RunConfig, get_run_preset, parse_curriculum
 from .loop import train
 
@@ -215,7 +216,7 @@ def main(args: argparse.Namespace) -> int:
     if args.stage == "view-head":
         return _main_view_head(args)
     cfg = config_from_args(args)
-    if args.resume and (Path(args.out) / "config.json").exists():
+    if args.resume and _check_resumed_settings(args.out, cfg.to_dict()):
         cfg = RunConfig.from_dict(json.loads((Path(args.out) / "config.json").read_text()))
     result = train(
         cfg,
@@ -233,6 +234,21 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_resumed_settings(out: str | Path, settings: dict[str, Any]) -> bool:
+    """With ``--resume``: whether ``out`` holds a ``config.json``; ``ValueError`` (each differing
+    setting, old -> new) if it holds other settings than the options give.
+
+    Args:
+        out: the run folder.
+        settings: the run's config from the options (``to_dict()``).
+    """
+    saved = Path(out) / "config.json"
+    if not saved.is_file():
+        return False
+    check_resume_manifest(saved, json.loads(json.dumps(settings)), "a training run")
+    return True
+
+
 def _main_view_head(args: argparse.Namespace) -> int:
     """``train --stage view-head``: :func:`sparsepose_lite.train.view_head.train_view_head`."""
     from .view_head import ViewHeadConfig, train_view_head
@@ -241,23 +257,21 @@ def _main_view_head(args: argparse.Namespace) -> int:
         raise ValueError("--stage view-head needs --init-from MODEL (e.g. the shipped checkpoint)")
     if not Path(args.init_from).is_file():
         raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
-    saved = Path(args.out) / "config.json"
-    if args.resume and saved.exists():
-        cfg = ViewHeadConfig(**json.loads(saved.read_text()))
-    else:
-        search = {}
-        for item in args.set:
-            k, sep, v = item.partition("=")
-            if not sep:
-                raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
-            search[k.strip()] = _parse_value(v)
-        kw = {
-            "steps": args.steps,
-            "batch_sequences": args.batch_size,
-            "lr": args.lr,
-            "seed": args.seed,
-        }
-        cfg = ViewHeadConfig(search=search, **{k: v for k, v in kw.items() if v is not None})
+    search = {}
+    for item in args.set:
+        k, sep, v = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
+        search[k.strip()] = _parse_value(v)
+    kw = {
+        "steps": args.steps,
+        "batch_sequences": args.batch_size,
+        "lr": args.lr,
+        "seed": args.seed,
+    }
+    cfg = ViewHeadConfig(search=search, **{k: v for k, v in kw.items() if v is not None})
+    if args.resume and _check_resumed_settings(args.out, cfg.to_dict()):
+        cfg = ViewHeadConfig(**json.loads((Path(args.out) / "config.json").read_text()))
     result = train_view_head(
         cfg, args.init_from, args.out, resume=args.resume, max_minutes=args.max_minutes,
         progress=not args.no_progress,
