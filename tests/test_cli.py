@@ -205,3 +205,72 @@ def test_the_out_check_refuses_a_folder_it_may_not_write(tmp_path, monkeypatch):
         checks.writable_folder(tmp_path / "run")
     (tmp_path / "ok").mkdir()
     assert checks.writable_folder(tmp_path / "ok" / "run") == tmp_path / "ok" / "run"
+
+
+# ----------------------------------------------------------------------------- a folder of others
+
+#: Each command that writes into --out, with arguments that fail at once after its --out check
+#: (a missing input), so that no work starts whatever the check does.
+WRITERS = {
+    "evaluate": ("evaluate", "--data", "no-such-root", "--methods", "identity", "--quiet"),
+    "nvs": ("nvs", "--data", "no-such-root", "--methods", "identity", "--quiet"),
+    "figures": ("figures", "--results", "no-such-eval", "--quiet"),
+    "predict": ("predict", "no-such-photos", "--method", "identity", "--fov", "60"),
+    "reproduce": ("reproduce", "--quick", "--checkpoint", "no-such.pt", "--quiet"),
+}
+
+
+@pytest.mark.parametrize("command", sorted(WRITERS))
+def test_an_out_holding_files_of_others_is_refused_unless_forced(command, tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "metrics.csv").write_text("a user's own table\n")
+    assert main([*WRITERS[command], "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err, err
+    head = f"sparsepose-lite {command}: error: --out {out}: holds metrics.csv, not written by "
+    assert err.startswith(head), err
+    assert err.endswith("pick another --out, or pass --force to write into it anyway"), err
+    assert (out / "metrics.csv").read_text() == "a user's own table\n"
+    args = build_parser().parse_args([*WRITERS[command], "--out", str(out), "--force"])
+    assert args.force is True
+
+
+def test_the_out_check_accepts_a_new_folder_a_resume_and_the_committed_results(tmp_path):
+    from sparsepose_lite._checks import output_folder
+    from sparsepose_lite.evaluation.run import CONFIG as EVALUATE
+    from sparsepose_lite.figures.make import WRITES as FIGURES
+    from sparsepose_lite.nvs.run import CONFIG as NVS
+    from sparsepose_lite.predict.exports import EXPORTS
+    from sparsepose_lite.reproduce.plan import RECORD, WRITES
+
+    (tmp_path / "empty").mkdir()
+    for folder in (tmp_path / "new", tmp_path / "empty"):
+        assert output_folder(folder, EXPORTS) == folder
+    # the README's main job and the commands that remade the committed folders
+    results = ROOT / "results"
+    assert output_folder(results, WRITES, made_by=RECORD) == results  # beside results/full
+    assert output_folder(results / "full", WRITES, made_by=RECORD) == results / "full"
+    assert output_folder(results / "eval", made_by=EVALUATE) == results / "eval"
+    assert output_folder(results / "nvs", made_by=NVS) == results / "nvs"  # beside its README
+    assert output_folder(results / "figures", FIGURES) == results / "figures"
+    # an interrupted reproduce (no record yet) and a second predict are theirs
+    run = tmp_path / "run"
+    (run / "eval").mkdir(parents=True)
+    (run / ".REPORT.md.x.tmp").write_text("")  # a temporary file: not looked at
+    assert output_folder(run, WRITES, made_by=RECORD) == run
+    for name in EXPORTS:
+        (tmp_path / "empty" / name).write_text("")
+    assert output_folder(tmp_path / "empty", EXPORTS) == tmp_path / "empty"
+    # a command that writes its settings first: its names alone do not make a folder its own
+    (tmp_path / "other" / "renders").mkdir(parents=True)
+    with pytest.raises(ValueError, match=r"holds renders, not written by this command \(no nvs"):
+        output_folder(tmp_path / "other", made_by=NVS)
+    (tmp_path / "other" / NVS).write_text("{}")
+    assert output_folder(tmp_path / "other", made_by=NVS) == tmp_path / "other"
+    names = [f"{n}.txt" for n in range(5)]
+    for name in names:
+        (run / name).write_text("")
+    with pytest.raises(ValueError, match=r"holds 0.txt, 1.txt, 2.txt and 2 more, not written"):
+        output_folder(run, WRITES, made_by=RECORD)
+    assert output_folder(run, WRITES, made_by=RECORD, force=True) == run

@@ -54,6 +54,17 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
+def add_force_option(parser: argparse.ArgumentParser) -> None:
+    """``--force``: write into an ``--out`` that holds files the command did not write
+    (:func:`sparsepose_lite._checks.output_folder`)."""
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an --out folder that holds other files (those of the same names as "
+        "the outputs are replaced)",
+    )
+
+
 def apply_run_options(args: argparse.Namespace, plotting: bool = False) -> None:
     """Act on :func:`add_run_options`' ``--threads``; with ``plotting``, draw off-screen
     (matplotlib's ``Agg`` backend: no display needed)."""
@@ -96,15 +107,16 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seed", type=int, default=0, help="evaluation seed (views, order, methods)"
     )
+    add_force_option(parser)
     add_run_options(parser)
 
 
 def main(args: argparse.Namespace) -> int:
-    from .._checks import writable_folder
+    from .._checks import output_folder
     from .reports import markdown_tables
-    from .run import evaluate
+    from .run import CONFIG, evaluate
 
-    writable_folder(args.out)
+    output_folder(args.out, made_by=CONFIG, force=args.force)  # CONFIG: written first
     apply_run_options(args)
     summary = evaluate(
         args.data,

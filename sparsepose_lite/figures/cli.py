@@ -7,9 +7,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..evaluation.cli import add_run_options, apply_run_options
+from ..evaluation.cli import add_force_option, add_run_options, apply_run_options
 from .curves import ABLATIONS
-from .make import FIGURES, make_figures
+from .make import FIGURES, WRITES, make_figures
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -46,10 +46,13 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         default=1,
         help="sequences per category in lstm_steps (default 1)",
     )
+    add_force_option(parser)
     add_run_options(parser)
 
 
 def main(args: argparse.Namespace) -> int:
+    from .._checks import output_folder
+
     apply_run_options(args, plotting=True)
     results, out, checkpoint = Path(args.results), args.out, args.checkpoint
     settings: dict[str, Any] = {
@@ -76,6 +79,7 @@ def main(args: argparse.Namespace) -> int:
         results = results / "eval"
     if checkpoint is not None and not Path(checkpoint).is_file():
         raise FileNotFoundError(f"checkpoint not found: {checkpoint}")
+    out = output_folder(out if out is not None else results / "figures", WRITES, force=args.force)
     res = make_figures(
         results,
         out,

@@ -42,6 +42,16 @@ FIGURES = (
     "timing",
     "angles",
 )
+#: What ``figures`` writes into its folder: each figure (PNG + PDF), the index, the tables.
+WRITES = (
+    *(f"{name}.{ext}" for name in FIGURES for ext in ("png", "pdf")),
+    "README.md",
+    "timing.md",
+    "angles.csv",
+    "lstm_steps.csv",
+    "poses.jsonl",
+    CACHE_KEYS,
+)
 
 
 #: One line per figure for the index: what it shows, and which claim of the paper it tests

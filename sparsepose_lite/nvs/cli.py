@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..evaluation.cli import add_run_options, apply_run_options, parse_methods, parse_views
+from ..evaluation.cli import (
+    add_force_option,
+    add_run_options,
+    apply_run_options,
+    parse_methods,
+    parse_views,
+)
 
 #: = run.DEFAULT_METHODS (spelled out: no torch import for --help).
 DEFAULT_METHODS = "gt,identity,init,sparsepose-sync,search,sparsepose-search,opencv,colmap"
@@ -46,21 +52,23 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--device", default="cpu", help="torch device (only cpu is supported)")
     parser.add_argument("--seed", type=int, default=0, help="evaluation seed (views, order)")
+    add_force_option(parser)
     add_run_options(parser)
 
 
 def main(args: argparse.Namespace) -> int:
-    from .._checks import writable_folder
+    from .._checks import output_folder
 
     if args.device != "cpu":
         raise ValueError(f"--device: only cpu is supported, got {args.device!r}")
     if args.steps < 1:
         raise ValueError(f"--steps must be at least 1, got {args.steps}")
-    writable_folder(args.out)
+    from .run import CONFIG, CSV, FIGURE, novel_views
+
+    output_folder(args.out, made_by=CONFIG, force=args.force)  # CONFIG: written first
     apply_run_options(args, plotting=True)
     from .fit import FitSettings
     from .report import method_means
-    from .run import CSV, FIGURE, novel_views
 
     settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)
     methods = parse_methods(args.methods)

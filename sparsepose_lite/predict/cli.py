@@ -6,6 +6,7 @@ import argparse
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
+    from ..evaluation.cli import add_force_option
     from . import DEFAULT_METHOD
 
     parser.add_argument(
@@ -59,6 +60,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         help="output folder: cameras.json, a COLMAP text model, transforms.json, cameras.png",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the method's randomness")
+    add_force_option(parser)
     parser.add_argument("--threads", type=int, default=None, help="torch threads")
 
 
@@ -103,6 +105,7 @@ def main(args: argparse.Namespace) -> int:
         checkpoint=args.checkpoint,
         out=args.out,
         seed=args.seed,
+        force=args.force,
     )
     print("\n".join(describe(poses)))
     print(f"wrote {Path(args.out) / EXPORTS[0]}, " + ", ".join(EXPORTS[1:]))

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from .._checks import writable_folder
+from .._checks import output_folder
 from ..baselines import PoseProblem, get_method, method_info
 from ..evaluation.run import resolve_checkpoint
 from . import DEFAULT_METHOD
@@ -31,7 +31,13 @@ from .intrinsics import photo_intrinsics, read_intrinsics_file
 from .photos import MAX_PHOTOS, MAX_SIDE, Photo, find_mask, list_photos, read_mask, read_photo
 from .views import method_views
 
-__all__ = ["PhotoCamera", "PredictedPoses", "predict_folder", "THUMBNAIL_SIDE"]
+__all__ = [
+    "PhotoCamera",
+    "PredictedPoses",
+    "check_out_is_not_a_photo_folder",
+    "predict_folder",
+    "THUMBNAIL_SIDE",
+]
 
 #: The longer side of the thumbnails kept for ``cameras.png``, in pixels.
 THUMBNAIL_SIDE = 48
@@ -151,6 +157,26 @@ def _input_notes(photos: Sequence[Photo], max_side: int) -> list[str]:
     return notes
 
 
+def check_out_is_not_a_photo_folder(
+    images: str | os.PathLike | Sequence[str | os.PathLike], out: str | os.PathLike
+) -> None:
+    """Refuse an output folder that is one of the photo folders in ``images``: a later run on
+    that folder would read the picture ``cameras.png`` as a photo. A subfolder is fine (a
+    folder's subfolders are not read).
+
+    Raises:
+        ValueError: ``out`` is a folder of ``images`` (one line, with the fix).
+    """
+    items = [images] if isinstance(images, (str, os.PathLike)) else list(images)
+    target = Path(out).resolve()
+    for item in map(Path, items):
+        if item.is_dir() and item.resolve() == target:
+            raise ValueError(
+                f"--out {out}: is the photo folder {item}, where a later run would read "
+                "cameras.png as a photo; pick another --out (a subfolder of it is fine)"
+            )
+
+
 def predict_folder(
     images: str | os.PathLike | Sequence[str | os.PathLike],
     method: str = DEFAULT_METHOD,
@@ -163,6 +189,7 @@ def predict_folder(
     out: str | os.PathLike | None = None,
     seed: int = 0,
     max_side: int = MAX_SIDE,
+    force: bool = False,
 ) -> PredictedPoses:
     """The camera poses of 2 to 16 photos of one object, by any registered method.
 
@@ -178,9 +205,12 @@ def predict_folder(
         masks: a folder with one mask per photo (same stem, the photo's size; white or opaque
             where the object is), for the crops of the learned methods.
         checkpoint: weights of a learned method (default: the shipped checkpoint).
-        out: if given, the folder to write the exports to (:func:`~.exports.write_exports`).
+        out: if given, the folder to write the exports to (:func:`~.exports.write_exports`):
+            not a folder of ``images`` (:func:`check_out_is_not_a_photo_folder`), and one
+            holding other files than the exports only with ``force``.
         seed: the seed of the method's randomness.
         max_side: photos with a longer side past this are downscaled first.
+        force: write into an ``out`` that holds other files.
 
     Returns:
         the :class:`PredictedPoses`. Each guess and note is also given as a warning.
@@ -191,7 +221,10 @@ def predict_folder(
         FileNotFoundError: a missing photo, mask folder, mask or checkpoint.
     """
     if out is not None:
-        writable_folder(out)
+        from .exports import EXPORTS  # here: exports imports this module
+
+        check_out_is_not_a_photo_folder(images, out)  # first: --force does not help
+        output_folder(out, EXPORTS, force=force)
     info = method_info(method)  # unknown or unavailable: before any reading
     ckpt = resolve_checkpoint([method], checkpoint)
     photos, mask_arrays = _read_inputs(images, masks, max_side)

@@ -6,8 +6,14 @@ import argparse
 import shlex
 import sys
 
-from ..evaluation.cli import add_run_options, apply_run_options, parse_methods, parse_views
-from .plan import DEFAULT_CHECKPOINT, DEFAULT_DATA, DEFAULT_OUT, make_plan
+from ..evaluation.cli import (
+    add_force_option,
+    add_run_options,
+    apply_run_options,
+    parse_methods,
+    parse_views,
+)
+from .plan import DEFAULT_CHECKPOINT, DEFAULT_DATA, DEFAULT_OUT, RECORD, WRITES, make_plan
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -48,14 +54,15 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         help="steps of each ablation run (default: the checkpoint's budget)",
     )
     parser.add_argument("--no-ablations", action="store_true", help="with --full: skip them")
+    add_force_option(parser)
     add_run_options(parser)
 
 
 def main(args: argparse.Namespace) -> int:
-    from .._checks import writable_folder
+    from .._checks import output_folder
     from .run import reproduce
 
-    writable_folder(args.out)
+    output_folder(args.out, WRITES, made_by=RECORD, force=args.force)
     apply_run_options(args, plotting=True)
     plan = make_plan(
         "full" if args.full else "quick",

@@ -15,6 +15,9 @@ from ..baselines.base import SEARCH_METHODS
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
 DEFAULT_DATA = Path("data/generated/test")
 DEFAULT_OUT = Path("results")
+#: What ``reproduce`` writes into its output folder (its record, ``reproduce.json``, last).
+RECORD = "reproduce.json"
+WRITES = ("eval", "figures", "nvs", "ablations", "REPORT.md", RECORD)
 #: How ``reproduce`` writes a test root that does not exist yet (``generate``'s arguments).
 GENERATE_SETTINGS = {"frames": 100, "image_size": 128, "seed": 0}
 

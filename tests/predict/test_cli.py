@@ -177,3 +177,21 @@ def test_an_exif_orientation_is_noted(tmp_path, capsys):
     assert np.isclose(cams[0]["K"][0][0], 28 * 80 / np.hypot(36, 24))
     with Image.open(tmp_path / "o" / "cameras.png") as im:
         assert im.format == "PNG"
+
+
+def test_out_is_never_the_photo_folder_and_a_second_run_reads_only_photos(tmp_path, capsys):
+    for name in ("a.png", "b.png"):
+        write_photo(tmp_path / "in" / name, seed=len(name))
+    argv = [tmp_path / "in", "--method", "identity", "--fov", 90]
+    for extra in ([], ["--force"]):  # --force does not make it safe
+        code, _, err = run(capsys, *argv, "--out", tmp_path / "in", *extra)
+        assert code == 2 and len(err) == 1, err
+        assert err[0].startswith(f"sparsepose-lite predict: error: --out {tmp_path / 'in'}: is ")
+        assert "the photo folder" in err[0] and "pick another --out" in err[0], err
+    assert sorted(p.name for p in (tmp_path / "in").iterdir()) == ["a.png", "b.png"]
+    # a subfolder of it is not read as photos: two runs into it see the same two photos
+    for _ in range(2):
+        code, _, err = run(capsys, *argv, "--out", tmp_path / "in" / "poses")
+        assert code == 0, err
+        cams = json.loads((tmp_path / "in" / "poses" / "cameras.json").read_text())
+        assert [c["file"] for c in cams["cameras"]] == ["../a.png", "../b.png"]
