@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from ..files import check_resume_manifest
 from .config import RUN_PRESETS, RunConfig, get_run_preset, parse_curriculum
 from .loop import train
 
@@ -215,7 +216,7 @@ def main(args: argparse.Namespace) -> int:
     if args.stage == "view-head":
         return _main_view_head(args)
     cfg = config_from_args(args)
-    if args.resume and (Path(args.out) / "config.json").exists():
+    if args.resume and _check_resumed_settings(args, cfg.to_dict()):
         cfg = RunConfig.from_dict(json.loads((Path(args.out) / "config.json").read_text()))
     result = train(
         cfg,
@@ -251,6 +252,32 @@ def given_options(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]
     ]
 
 
+#: Options that say how to run, not what to train: ``--resume`` may change them.
+RUN_ONLY = ("out", "resume", "max_minutes", "no_progress", "device", "stage")
+
+
+def _check_resumed_settings(args: argparse.Namespace, settings: dict[str, Any]) -> bool:
+    """With ``--resume``: whether ``args.out`` holds a ``config.json`` to continue.
+
+    ``train --out RUN --resume`` alone continues with the saved settings. Where any setting is
+    given as well, the options' settings must equal the saved ones: ``ValueError`` names each
+    that differs (old -> new), so that a changed ``--lr`` is never silently ignored.
+
+    Args:
+        args: the parsed options.
+        settings: the run's config from the options (``to_dict()``).
+    """
+    saved = Path(args.out) / "config.json"
+    if not saved.is_file():
+        return False
+    reference = argparse.ArgumentParser()
+    configure_parser(reference)
+    names = tuple(a.dest for a in reference._actions if a.dest not in (*RUN_ONLY, "help"))
+    if given_options(args, names):
+        check_resume_manifest(saved, json.loads(json.dumps(settings)), "a training run")
+    return True
+
+
 def _main_view_head(args: argparse.Namespace) -> int:
     """``train --stage view-head``: :func:`sparsepose_lite.train.view_head.train_view_head`."""
     from .view_head import ViewHeadConfig, train_view_head
@@ -265,23 +292,21 @@ def _main_view_head(args: argparse.Namespace) -> int:
         raise ValueError("--stage view-head needs --init-from MODEL (e.g. the shipped checkpoint)")
     if not Path(args.init_from).is_file():
         raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
-    saved = Path(args.out) / "config.json"
-    if args.resume and saved.exists():
-        cfg = ViewHeadConfig(**json.loads(saved.read_text()))
-    else:
-        search = {}
-        for item in args.set:
-            k, sep, v = item.partition("=")
-            if not sep:
-                raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
-            search[k.strip()] = _parse_value(v)
-        kw = {
-            "steps": args.steps,
-            "batch_sequences": args.batch_size,
-            "lr": args.lr,
-            "seed": args.seed,
-        }
-        cfg = ViewHeadConfig(search=search, **{k: v for k, v in kw.items() if v is not None})
+    search = {}
+    for item in args.set:
+        k, sep, v = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
+        search[k.strip()] = _parse_value(v)
+    kw = {
+        "steps": args.steps,
+        "batch_sequences": args.batch_size,
+        "lr": args.lr,
+        "seed": args.seed,
+    }
+    cfg = ViewHeadConfig(search=search, **{k: v for k, v in kw.items() if v is not None})
+    if args.resume and _check_resumed_settings(args, cfg.to_dict()):
+        cfg = ViewHeadConfig(**json.loads((Path(args.out) / "config.json").read_text()))
     result = train_view_head(
         cfg, args.init_from, args.out, resume=args.resume, max_minutes=args.max_minutes,
         progress=not args.no_progress,
