@@ -320,7 +320,10 @@ def test_ddp_two_ranks_on_cpu(tmp_path):
     assert abs(float(loss) - float(r0["loss"] + r1["loss"]) / 2) < 1e-5
     for n, p in model.named_parameters():
         if p.grad is not None:
-            assert torch.allclose(p.grad, r0["grads"][n], rtol=1e-4, atol=1e-7), n
+            # to float rounding of the tensor's scale: the sums run in another order on two
+            # ranks (2e-6 of 0.08 measured); a missing or doubled average is off by 2x
+            g = r0["grads"][n]
+            assert (p.grad - g).abs().max() <= 1e-4 * g.abs().max() + 1e-7, n
 
 
 def test_init_from_starts_with_the_given_weights(tmp_path):
