@@ -17,7 +17,14 @@ import torch.nn.functional as F
 
 from sparsepose_lite.cameras import canonicalize, crop_resize_intrinsics
 
-__all__ = ["square_box", "crop_resize", "crop_nearest", "assemble_views"]
+__all__ = [
+    "square_box",
+    "crop_resize",
+    "crop_nearest",
+    "assemble_views",
+    "resize_frames",
+    "resize_frame",
+]
 
 
 def square_box(
@@ -153,25 +160,41 @@ def crop_nearest(depth: torch.Tensor, box: torch.Tensor, size: int) -> torch.Ten
     return torch.where(valid, out, torch.zeros_like(out))
 
 
+def resize_frames(
+    images: torch.Tensor, K: torch.Tensor, hw: tuple[int, int]
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Whole frames ``(..., 3, H, W)`` (one, or a batch of one size) resized to ``hw`` (antialiased
+    bilinear, clamped to [0, 1]) and their intrinsics ``(..., 3, 3)`` to match (float64), no crop.
+
+    >>> img, K = resize_frames(torch.zeros(2, 3, 60, 80), torch.eye(3).expand(2, 3, 3), (30, 40))
+    >>> tuple(img.shape), K[1, 0, 0].item()
+    ((2, 3, 30, 40), 0.5)
+    """
+    H, W = images.shape[-2:]
+    if (H, W) != tuple(hw):
+        batch = images if images.dim() == 4 else images[None]
+        batch = F.interpolate(
+            batch, size=tuple(hw), mode="bilinear", align_corners=False, antialias=True
+        )
+        images = batch if images.dim() == 4 else batch[0]
+    K = torch.as_tensor(K, dtype=torch.float64)
+    box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
+    K = crop_resize_intrinsics(K, box.expand(*K.shape[:-2], 4), tuple(hw))
+    return images.clamp(0, 1), K
+
+
 def resize_frame(
     image: torch.Tensor, K: torch.Tensor, scale: float
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """A whole frame ``(3, H, W)`` resized by ``scale`` (antialiased bilinear; each side rounded)
-    and its intrinsics ``(3, 3)`` to match (float64), no crop.
+    """A whole frame ``(3, H, W)`` resized by ``scale`` (each side rounded) and its intrinsics
+    ``(3, 3)`` to match (float64): :func:`resize_frames`.
 
     >>> img, K = resize_frame(torch.zeros(3, 100, 200), torch.eye(3, dtype=torch.float64), 0.5)
     >>> tuple(img.shape), K[0, 0].item()
     ((3, 50, 100), 0.5)
     """
     H, W = image.shape[-2:]
-    hw = (max(1, round(H * scale)), max(1, round(W * scale)))
-    if hw != (H, W):
-        image = F.interpolate(
-            image[None], size=hw, mode="bilinear", align_corners=False, antialias=True
-        )[0]
-    box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
-    K = crop_resize_intrinsics(torch.as_tensor(K, dtype=torch.float64), box, hw)
-    return image.clamp(0, 1), K
+    return resize_frames(image, K, (max(1, round(H * scale)), max(1, round(W * scale))))
 
 
 def whole_frames(

@@ -27,12 +27,11 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from PIL import Image, UnidentifiedImageError
 
 from .. import __version__
 from .._checks import load_torch_file
-from ..cameras import crop_resize_intrinsics
+from ..data.crops import resize_frames
 from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
 from .sparsepose import SparsePose
 from .synchronise import synchronised_poses
@@ -331,17 +330,8 @@ def _model_inputs(
     frames: list, K: torch.Tensor, S: int, device
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Images resized to ``S x S`` as a ``(1, C, 3, S, S)`` batch, and their ``(1, C, 3, 3)`` K."""
-    imgs, Ks = [], []
-    for i, x in enumerate(frames):
-        H, W = x.shape[-2:]
-        if (H, W) != (S, S):
-            x = F.interpolate(
-                x[None], size=(S, S), mode="bilinear", align_corners=False, antialias=True
-            )[0]
-        box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64)
-        Ks.append(crop_resize_intrinsics(K[i], box, (S, S)))
-        imgs.append(x.clamp(0.0, 1.0))
+    resized = [resize_frames(x, K[i], (S, S)) for i, x in enumerate(frames)]
     return (
-        torch.stack(imgs)[None].to(device),
-        torch.stack(Ks)[None].to(device=device, dtype=torch.float32),
+        torch.stack([x for x, _ in resized])[None].to(device),
+        torch.stack([k for _, k in resized])[None].to(device=device, dtype=torch.float32),
     )

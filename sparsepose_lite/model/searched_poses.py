@@ -20,21 +20,9 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from ..cameras import crop_resize_intrinsics
-from ..data.crops import assemble_views
+from ..data.crops import assemble_views, resize_frames
 
 __all__ = ["search_poses"]
-
-
-def _resized(frames: torch.Tensor, K: torch.Tensor, size: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Frames ``(C, 3, H, W)`` resized to ``size x size`` and their intrinsics."""
-    H, W = frames.shape[-2:]
-    if (H, W) != (size, size):
-        frames = F.interpolate(
-            frames, size=(size, size), mode="bilinear", align_corners=False, antialias=True
-        )
-    box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64).expand(len(K), 4)
-    return frames.clamp(0, 1), crop_resize_intrinsics(K.double(), box, (size, size))
 
 
 @torch.no_grad()
@@ -64,7 +52,8 @@ def search_poses(
     was_training = model.training
     model.eval()
     try:
-        small, K_small = _resized(frames.float(), K, model.search.cfg.image_size)
+        S = model.search.cfg.image_size
+        small, K_small = resize_frames(frames.float(), K, (S, S))
         found = model.search(small.to(device), K_small.to(device))
         masks = F.interpolate(
             found["object_prob"].float().cpu(), size=frames.shape[-2:], mode="bilinear"
