@@ -218,13 +218,15 @@ def test_check_targets_reads_the_gaps():
 def test_search_methods_skipped_without_a_search_stage(tmp_path, capsys):
     """The defaults include the search methods; a checkpoint without a search stage drops
     them, noted in the plan, and one with it keeps them."""
-    from sparsepose_lite.model import SparsePose, SparsePoseConfig
+    from sparsepose_lite.model import PipelineConfig, PosePipeline, SparsePose, SparsePoseConfig
     from sparsepose_lite.model.inference import save_model
     from sparsepose_lite.reproduce.run import without_absent_stages
+    from sparsepose_lite.search import SearchConfig
 
     torch.manual_seed(0)
     save_model(SparsePose(SparsePoseConfig(**TINY)), tmp_path / "plain.pt")
-    save_model(SparsePose(SparsePoseConfig(**TINY, search={})), tmp_path / "search.pt")
+    with_search = PipelineConfig(SparsePoseConfig(**TINY), SearchConfig())
+    save_model(PosePipeline.build(with_search), tmp_path / "search.pt")
     plan = rp.make_plan("quick", checkpoint=tmp_path / "plain.pt")
     assert set(rp.plan.SEARCH_METHODS) <= set(plan.methods)
     dropped = without_absent_stages(plan)

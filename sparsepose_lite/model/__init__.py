@@ -3,7 +3,9 @@
 >>> from sparsepose_lite.model import SparsePose, get_preset
 >>> model = SparsePose(get_preset("cpu"))
 
-See :mod:`sparsepose_lite.model.sparsepose` for the batch format and
+The pipeline, a start stage (the paper's initial estimate, or the ground yaw search) and the
+refiner, is :mod:`sparsepose_lite.model.pipeline`. See :mod:`sparsepose_lite.model.sparsepose`
+for the batch format and
 :mod:`sparsepose_lite.model.inference` for loading a checkpoint and predicting poses. Names are
 imported lazily, so that ``sparsepose_lite.model.config`` (the presets and
 :data:`~sparsepose_lite.model.config.ABLATIONS`) loads without torch and the CLI stays fast.
@@ -34,6 +36,9 @@ _LAZY = {
     "SparsePoseConfig": "config",
     "get_preset": "config",
     "SparsePose": "sparsepose",
+    "PosePipeline": "pipeline",
+    "PipelineConfig": "pipeline",
+    "STARTS": "pipeline",
     "SparsePoseLoss": "losses",
     "AdaptiveRobustLoss": "losses",
     "general_robust_loss": "losses",

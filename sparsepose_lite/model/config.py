@@ -158,14 +158,6 @@ class SparsePoseConfig:
     first training batch's residuals. c = 1 is about ten times the residuals of this task."""
     robust_scale_min: float = 1e-3
 
-    # --- the ground yaw search (a departure: a second way to the initial poses) ----------------
-    search: dict | None = None
-    """``None``: no search stage. Otherwise the fields of
-    :class:`sparsepose_lite.search.stage.SearchConfig` (``{}``: its defaults): the model then
-    also holds :class:`~sparsepose_lite.search.stage.GroundYawSearch`, whose poses the refiner
-    can start from (``predict_poses(..., search=True)``; the methods ``search`` and
-    ``sparsepose-search``)."""
-
     def __post_init__(self) -> None:
         for name, choices in _CHOICES.items():
             if getattr(self, name) not in choices:
@@ -201,10 +193,6 @@ class SparsePoseConfig:
                 f"robust_scale_init must be 'auto' or a number > robust_scale_min "
                 f"({self.robust_scale_min}), got {self.robust_scale_init!r}"
             )
-        if self.search is not None:
-            from ..search.stage import SearchConfig
-
-            SearchConfig.from_dict(dict(self.search))  # validates the fields
         lo, hi = self.robust_alpha_range
         if not 0.0 <= lo < hi <= 4.0:
             raise ValueError(f"robust_alpha_range must satisfy 0 <= lo < hi <= 4, got {(lo, hi)}")

@@ -32,7 +32,9 @@ from PIL import Image, UnidentifiedImageError
 from .. import __version__
 from .._checks import load_torch_file
 from ..data.crops import resize_frames
+from ..search.stage import SearchConfig
 from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
+from .pipeline import PipelineConfig, PosePipeline, split_config
 from .sparsepose import SparsePose
 from .synchronise import synchronised_poses
 
@@ -50,19 +52,27 @@ def shipped_checkpoint() -> Path:
     return SHIPPED_CHECKPOINT
 
 
-def model_checkpoint(model: SparsePose, **extra: Any) -> dict[str, Any]:
-    """The checkpoint dict of ``model`` (plus any ``extra`` entries)."""
+def _as_pipeline(model: SparsePose | PosePipeline) -> PosePipeline:
+    return model if isinstance(model, PosePipeline) else PosePipeline(model)
+
+
+def model_checkpoint(model: SparsePose | PosePipeline, **extra: Any) -> dict[str, Any]:
+    """The checkpoint dict of ``model`` (plus any ``extra`` entries): both parts' configs and
+    their weights (:mod:`sparsepose_lite.model.pipeline`)."""
+    pipe = _as_pipeline(model)
+    search = pipe.config.search
     return {
         "version": CHECKPOINT_VERSION,
         "package_version": __version__,
-        "config": model.cfg.to_dict(),
-        "state_dict": model.state_dict(),
+        "config": pipe.cfg.to_dict(),
+        "search": None if search is None else search.to_dict(),
+        "state_dict": pipe.flat_state_dict(),
         **extra,
     }
 
 
 def save_model(
-    model: SparsePose, path: str | os.PathLike, half: bool = False, **extra: Any
+    model: SparsePose | PosePipeline, path: str | os.PathLike, half: bool = False, **extra: Any
 ) -> None:
     """Write :func:`model_checkpoint` to ``path`` atomically (temp file + ``os.replace``).
 
@@ -86,17 +96,32 @@ def save_model(
             os.remove(tmp)
 
 
+def checkpoint_config(ckpt: dict[str, Any], path: str | os.PathLike) -> PipelineConfig:
+    """The pipeline config a checkpoint dict stores (an older one's search config, inside the
+    model config, read too: :func:`~sparsepose_lite.model.pipeline.split_config`)."""
+    model, search = split_config(ckpt["config"])
+    search = ckpt.get("search", search)
+    try:
+        return PipelineConfig(
+            SparsePoseConfig.from_dict(model),
+            None if search is None else SearchConfig.from_dict(dict(search)),
+        )
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{path}: bad config: {err}") from err
+
+
 def load_model(
     path: str | os.PathLike,
     map_location: str | torch.device = "cpu",
     expected_config: SparsePoseConfig | None = None,
-) -> SparsePose:
-    """Rebuild a :class:`SparsePose` from a checkpoint, in eval mode.
+) -> PosePipeline:
+    """Rebuild a :class:`~sparsepose_lite.model.pipeline.PosePipeline` (the paper's model and
+    any search stage) from a checkpoint, in eval mode.
 
     Args:
         path: the checkpoint file.
         map_location: device to load to.
-        expected_config: if given, the checkpoint's config must equal it.
+        expected_config: if given, the checkpoint's model config must equal it.
 
     Raises:
         FileNotFoundError: no such file.
@@ -117,19 +142,16 @@ def load_model(
             f"{path}: checkpoint version {ckpt['version']!r}, this code reads "
             f"{CHECKPOINT_VERSION!r}"
         )
-    try:
-        cfg = SparsePoseConfig.from_dict(dict(ckpt["config"]))
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{path}: bad config: {err}") from err
-    if expected_config is not None and cfg != expected_config:
-        diff = config_differences(cfg, expected_config)
+    cfg = checkpoint_config(ckpt, path)
+    if expected_config is not None and cfg.model != expected_config:
+        diff = config_differences(cfg.model, expected_config)
         raise ValueError(
             f"{path}: checkpoint config differs from the expected one: "
             + ", ".join(f"{k}={a!r} (expected {b!r})" for k, (a, b) in diff.items())
         )
-    model = SparsePose(cfg, load_encoder_weights=False)
+    model = PosePipeline.build(cfg, load_encoder_weights=False)
     state = ckpt["state_dict"]
-    own = model.state_dict()
+    own = model.flat_state_dict()
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))
     shapes = [
@@ -142,7 +164,7 @@ def load_model(
             f"{path}: weights do not fit the config: missing {missing[:5]}, "
             f"unexpected {unexpected[:5]}, shape mismatches {shapes[:5]}"
         )
-    model.load_state_dict(state)
+    model.load_flat_state_dict(state)
     return model.to(map_location).eval()
 
 
@@ -231,7 +253,7 @@ def _check_intrinsics(K: Any, n: int) -> torch.Tensor:
 
 @torch.no_grad()
 def predict_poses(
-    model: SparsePose,
+    model: PosePipeline | SparsePose,
     images: Any,
     K: Any,
     return_steps: bool = False,
@@ -248,7 +270,8 @@ def predict_poses(
     (:func:`sparsepose_lite.model.searched_poses.search_poses`, a departure from the paper).
 
     Args:
-        model: a :class:`SparsePose` (e.g. from :func:`load_model`).
+        model: a :class:`~sparsepose_lite.model.pipeline.PosePipeline` (from
+            :func:`load_model`) or a :class:`SparsePose`.
         images: ``(C, 3, H, W)`` tensor or array, or a list of C images of any sizes: arrays
             ``(3, H_i, W_i)`` / ``(H_i, W_i, 3)`` (grayscale ``(H_i, W_i)`` and
             ``(1, H_i, W_i)`` are repeated to RGB), PIL images or image file paths (read as
@@ -262,8 +285,9 @@ def predict_poses(
         synchronise: run the model once per reference image and synchronise the rotations
             (:mod:`sparsepose_lite.model.synchronise`; a departure from the paper, C times the
             cost, more accurate on wide baselines).
-        search: poses from the model's ground yaw search, refined (the model needs a search
-            stage, ``cfg.search``; ``synchronise`` does not apply).
+        search: start from the pipeline's ground yaw search instead of the initial estimate
+            (the pipeline needs a search stage, ``model.search``; ``synchronise`` does not
+            apply).
 
     Returns:
         dict with ``R (C, 3, 3)`` and ``t (C, 3)`` (OpenCV world-to-camera, float32, CPU);
@@ -310,7 +334,7 @@ def predict_poses(
     return result
 
 
-def _searched(model: SparsePose, frames: list, K: torch.Tensor, seed: int, return_steps: bool):
+def _searched(model: PosePipeline, frames: list, K: torch.Tensor, seed: int, return_steps: bool):
     """``predict_poses(..., search=True)``: full frames of one size through the search."""
     from .searched_poses import search_poses
 

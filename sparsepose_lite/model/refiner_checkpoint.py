@@ -32,6 +32,7 @@ from .._checks import load_torch_file
 from ..files import atomic_torch_save
 from .config import TRAINING_FIELDS, SparsePoseConfig, config_differences
 from .inference import load_model, shipped_checkpoint
+from .pipeline import PosePipeline, split_config
 from .sparsepose import SparsePose
 
 __all__ = ["REFINER_VERSION", "save_refiner", "load_with_refiner"]
@@ -40,7 +41,7 @@ __all__ = ["REFINER_VERSION", "save_refiner", "load_with_refiner"]
 REFINER_VERSION = "sparsepose-lite-refiner/1"
 
 
-def save_refiner(model: SparsePose, path: str | os.PathLike, **extra) -> None:
+def save_refiner(model: SparsePose | PosePipeline, path: str | os.PathLike, **extra) -> None:
     """Write ``model``'s refiner weights (float16), its config and ``extra`` to ``path``,
     atomically."""
     state = {
@@ -56,7 +57,9 @@ def save_refiner(model: SparsePose, path: str | os.PathLike, **extra) -> None:
     atomic_torch_save(ckpt, path)
 
 
-def load_with_refiner(path: str | os.PathLike, base: str | os.PathLike | None = None) -> SparsePose:
+def load_with_refiner(
+    path: str | os.PathLike, base: str | os.PathLike | None = None
+) -> PosePipeline:
     """``base``'s model (default: the shipped checkpoint) with the refiner stored at ``path``,
     in eval mode; its training fields are the refiner file's.
 
@@ -68,14 +71,14 @@ def load_with_refiner(path: str | os.PathLike, base: str | os.PathLike | None = 
     if not isinstance(ckpt, dict) or ckpt.get("version") != REFINER_VERSION:
         raise ValueError(f"{path}: not a sparsepose-lite refiner checkpoint ({REFINER_VERSION})")
     model = load_model(base if base is not None else shipped_checkpoint())
-    cfg = SparsePoseConfig.from_dict(dict(ckpt["config"]))
+    cfg = SparsePoseConfig.from_dict(split_config(ckpt["config"])[0])
     diff = config_differences(cfg, model.cfg)
-    other = sorted(k for k in diff if k not in TRAINING_FIELDS and k != "search")
+    other = sorted(k for k in diff if k not in TRAINING_FIELDS)
     if other:
         raise ValueError(
             f"{path}: its refiner was trained in another model than {base or 'the shipped one'}: "
             + ", ".join(f"{k}={diff[k][0]!r} (base {diff[k][1]!r})" for k in other)
         )
     model.refiner.load_state_dict({k: v.float() for k, v in ckpt["refiner"].items()})
-    model.cfg = model.cfg.replace(**{k: getattr(cfg, k) for k in TRAINING_FIELDS})
+    model.paper.cfg = model.cfg.replace(**{k: getattr(cfg, k) for k in TRAINING_FIELDS})
     return model.eval()

@@ -32,8 +32,7 @@ def search_poses(
     """Poses of C full frames by the search, refined (module docstring).
 
     Args:
-        model: a :class:`~sparsepose_lite.model.SparsePose` with a search stage
-            (``cfg.search`` set).
+        model: a :class:`~sparsepose_lite.model.pipeline.PosePipeline` with a search stage.
         frames: ``(C, 3, H, W)`` full frames, float RGB in [0, 1].
         K: ``(C, 3, 3)`` their pixel intrinsics.
         refine: run the refiner from the searched poses (the model must have one).
@@ -44,8 +43,8 @@ def search_poses(
         ``R_steps``, ``t_steps`` (``(T+1, C, ...)``: step 0 is the search), ``boxes (C, 4)``
         (the crops, in ``frames`` pixels).
     """
-    if model.search is None:
-        raise ValueError("this model has no search stage (its config's search is None)")
+    if getattr(model, "search", None) is None:
+        raise ValueError("this model has no search stage (train one: train --stage view-head)")
     if refine and model.refiner is None:
         raise ValueError("refine=True needs a model with a refiner (init_only is set)")
     device = next(model.parameters()).device

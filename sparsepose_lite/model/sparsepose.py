@@ -88,18 +88,11 @@ class SparsePose(nn.Module):
         refine_dim = 3 if cfg.refine_features == "rgb" else self.encoder.feature_dim
         self.refiner = None if cfg.init_only else PoseRefiner(cfg, refine_dim)
         self.loss_fn = SparsePoseLoss(cfg)
-        self.search = None
-        if cfg.search is not None:
-            from ..search.stage import GroundYawSearch, SearchConfig
-
-            self.search = GroundYawSearch(SearchConfig.from_dict(dict(cfg.search)))
 
     def train(self, mode: bool = True) -> SparsePose:
         super().train(mode)
         if getattr(self.encoder, "_frozen", False):
             self.encoder.eval()  # a frozen encoder stays in eval mode
-        if self.search is not None and not any(p.requires_grad for p in self.search.parameters()):
-            self.search.eval()  # so does a frozen search stage (its batch-norm statistics)
         return self
 
     def refine_source(self, images: torch.Tensor, fmap: torch.Tensor | None) -> torch.Tensor:

@@ -105,7 +105,7 @@ def _load_init_weights(model, cfg: RunConfig) -> None:
             + "; pass the same --set switches (only the training fields "
             f"{', '.join(TRAINING_FIELDS)} may differ)"
         )
-    model.load_state_dict(start.state_dict())
+    model.load_state_dict(start.paper.state_dict())
 
 
 def _freeze_all_but(model, parts: tuple[str, ...]) -> None:

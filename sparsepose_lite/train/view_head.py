@@ -79,17 +79,15 @@ def view_head_metrics(head, sequences: int = 64, seed: int = 5_000) -> dict[str,
 
 
 def _with_search(init_from: str | Path, search: dict):
-    """The ``init_from`` model with a search stage (its own head kept if it has one)."""
-    from ..model import SparsePose
+    """The ``init_from`` pipeline with a search stage (its own head kept if it has one)."""
     from ..model.inference import load_model
+    from ..model.pipeline import PosePipeline
+    from ..search.stage import GroundYawSearch, SearchConfig
 
     start = load_model(init_from)
     if start.search is not None:
         return start
-    model = SparsePose(start.cfg.replace(search=dict(search)), load_encoder_weights=False)
-    missing, unexpected = model.load_state_dict(start.state_dict(), strict=False)
-    assert not unexpected and all(k.startswith("search.") for k in missing), (missing, unexpected)
-    return model
+    return PosePipeline(start.paper, GroundYawSearch(SearchConfig.from_dict(dict(search))))
 
 
 def train_view_head(
