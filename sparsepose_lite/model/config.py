@@ -37,11 +37,10 @@ CHECKPOINT_VERSION = "sparsepose-lite-model/1"
 refuses a checkpoint with another version."""
 
 _CHOICES = {
-    "encoder": ("cnn", "dino", "rgb"),
+    "encoder": ("cnn", "dino"),
     "refine_features": ("encoder", "rgb"),
     "refine_recurrence": ("lstm", "mlp"),
-    "refine_positional_encoding": ("fourier", "raw", "none"),
-    "rotation_update": ("6d", "axis_angle"),
+    "refine_positional_encoding": ("fourier", "raw"),
     "init_translation": ("look_at", "direct"),
     "encoder_input": ("single", "paired"),
     "rotation_loss": ("frobenius", "quaternion"),
@@ -65,8 +64,7 @@ class SparsePoseConfig:
 
     # --- E_init: the image encoder ------------------------------------------------------------
     encoder: str = "cnn"
-    """``"cnn"`` (small CNN, the CPU default), ``"dino"`` (timm ViT from a weights file) or
-    ``"rgb"`` (raw pixels; the global vector is a pooled thumbnail)."""
+    """``"cnn"`` (small CNN, the CPU default) or ``"dino"`` (timm ViT from a weights file)."""
     cnn_channels: tuple[int, ...] = (32, 64, 128, 256)
     """Channels of the CNN's stride-2 stages; the feature map is taken after stage 2 (1/4)."""
     feature_dim: int = 64
@@ -119,8 +117,7 @@ class SparsePoseConfig:
     image colours (ablation 5)."""
     refine_positional_encoding: str = "fourier"
     """Ablation (4): ``"raw"`` feeds point, rotation and translation without Fourier features
-    (NeRF's "no positional encoding", the one :data:`ABLATIONS` runs); ``"none"`` drops them
-    from the per-point vector."""
+    (NeRF's "no positional encoding", the one :data:`ABLATIONS` runs)."""
     n_freqs_point: int = 6
     n_freqs_pose: int = 4
     refine_dim: int = 256
@@ -134,8 +131,6 @@ class SparsePoseConfig:
     lstm_dim: int = 256
     pose_mlp_hidden: int = 256
     pose_mlp_layers: int = 3
-    rotation_update: str = "6d"
-    """Parametrisation of the rotation update: ``"6d"`` (Zhou et al.) or ``"axis_angle"``."""
     update_init_scale: float = 1e-3
     """Scale of N_pose's last layer at initialisation: updates start near the identity."""
 

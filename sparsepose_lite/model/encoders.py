@@ -98,22 +98,6 @@ class CNNEncoder(nn.Module):
         return feats, self.to_global(x.mean(dim=(-2, -1)))
 
 
-class RGBEncoder(nn.Module):
-    """Raw pixels as "features" (the ablation): the feature map is the image itself and the
-    global vector a flattened ``thumb x thumb`` thumbnail. No parameters."""
-
-    def __init__(self, thumb: int = 8) -> None:
-        super().__init__()
-        self.thumb = thumb
-        self.feature_dim, self.global_dim = 3, 3 * thumb * thumb
-
-    def forward(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``images (N, 3, H, W)`` -> ``(images, (N, 3 * thumb^2))``."""
-        _check_images(images)
-        thumb = F.adaptive_avg_pool2d(images, self.thumb).flatten(1)
-        return images, thumb * 2.0 - 1.0
-
-
 def _import_timm():
     try:
         return importlib.import_module("timm")
@@ -245,8 +229,6 @@ def build_encoder(cfg: SparsePoseConfig, load_weights: bool = True) -> nn.Module
         )
         if load_weights and cfg.encoder_weights is not None:
             load_cnn_weights(enc, cfg.encoder_weights)
-    elif cfg.encoder == "rgb":
-        enc = RGBEncoder()
     else:
         if load_weights and cfg.encoder_weights is None:
             raise ValueError(

@@ -25,7 +25,7 @@ the search's config inside the model config; :func:`split_config` reads them.
 >>> pipe = PosePipeline.build(cfg)
 >>> pipe.starts, pipe.config == cfg
 (('init', 'search'), True)
->>> split_config({"image_size": 64, "search": {"n_angles": 36}})
+>>> split_config({"image_size": 64, "rotation_update": "6d", "search": {"n_angles": 36}})
 ({'image_size': 64}, {'n_angles': 36})
 """
 
@@ -47,10 +47,23 @@ __all__ = ["STARTS", "PipelineConfig", "PosePipeline", "split_config"]
 STARTS = ("init", "search")
 
 
+#: Fields that older checkpoints store and this code no longer has, with the one value it reads.
+REMOVED_FIELDS = {"rotation_update": "6d"}
+
+
 def split_config(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """A stored model config as ``(SparsePoseConfig fields, SearchConfig fields or None)``:
-    checkpoints written before the pipeline kept the search's fields under ``"search"``."""
+    checkpoints written before the pipeline kept the search's fields under ``"search"``, and
+    the fields of :data:`REMOVED_FIELDS`.
+
+    Raises:
+        ValueError: a removed field with another value than the one this code implements.
+    """
     config = dict(config)
+    for name, value in REMOVED_FIELDS.items():
+        if config.get(name, value) != value:
+            raise ValueError(f"{name}={config[name]!r} is no longer supported (only {value!r})")
+        config.pop(name, None)
     return config, config.pop("search", None)
 
 

@@ -40,7 +40,7 @@ from torch import nn
 
 from ..cameras import camera_centers, principal_ray_intersection
 from ..encoding import fourier_encode, fourier_encoding_dim
-from ..rotations import axis_angle_to_matrix, matrix_to_rotation_6d, rotation_6d_to_matrix
+from ..rotations import matrix_to_rotation_6d, rotation_6d_to_matrix
 from .config import SparsePoseConfig
 from .initializer import free_cameras
 from .layers import MLP, ViewTransformer
@@ -155,11 +155,10 @@ class PoseRefiner(nn.Module):
         enc = cfg.refine_positional_encoding
         self.freqs_point = cfg.n_freqs_point if enc == "fourier" else 0
         self.freqs_pose = cfg.n_freqs_pose if enc == "fourier" else 0
-        pos_dim = 0  # widths of gamma(x), gamma(R) (9 entries), gamma(t)
-        if enc != "none":
-            pos_dim = fourier_encoding_dim(3, self.freqs_point) + fourier_encoding_dim(
-                9 + 3, self.freqs_pose
-            )
+        # widths of gamma(x), gamma(R) (9 entries), gamma(t)
+        pos_dim = fourier_encoding_dim(3, self.freqs_point) + fourier_encoding_dim(
+            9 + 3, self.freqs_pose
+        )
         self.e_refine = nn.Linear(feature_dim + 1 + pos_dim, cfg.point_dim)
         self.to_token = nn.Linear(cfg.n_points * cfg.point_dim, cfg.refine_dim)
         self.t_refine = ViewTransformer(
@@ -174,8 +173,7 @@ class PoseRefiner(nn.Module):
                 nn.Linear(cfg.lstm_dim, cfg.lstm_dim),
                 nn.GELU(),
             )
-        rot_out = 6 if cfg.rotation_update == "6d" else 3
-        self.n_pose = MLP(cfg.lstm_dim, cfg.pose_mlp_hidden, cfg.pose_mlp_layers, rot_out + 3)
+        self.n_pose = MLP(cfg.lstm_dim, cfg.pose_mlp_hidden, cfg.pose_mlp_layers, 6 + 3)
         with torch.no_grad():  # updates start near the identity
             self.n_pose.last.weight.mul_(cfg.update_init_scale)
             self.n_pose.last.bias.zero_()
@@ -183,22 +181,17 @@ class PoseRefiner(nn.Module):
 
     def delta_pose(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """N_pose output ``(..., 9 | 6)`` -> ``dR (..., 3, 3)``, ``dt (..., 3)``; 0 -> identity."""
-        if self.cfg.rotation_update == "6d":
-            dR = rotation_6d_to_matrix(out[..., :6] + self.identity_6d.to(out.dtype))
-        else:
-            dR = axis_angle_to_matrix(out[..., :3])
+        dR = rotation_6d_to_matrix(out[..., :6] + self.identity_6d.to(out.dtype))
         return dR, out[..., -3:]
 
     def point_features(self, feature_maps, points, K, R, t, image_hw) -> torch.Tensor:
         """The per-view token before ``T_refine``: ``(B, C, refine_dim)``."""
         feats, valid = sample_features(feature_maps, points, K, R, t, image_hw)
         B, C, P, _ = feats.shape
-        parts = [feats, valid[..., None].to(feats.dtype)]
-        if self.cfg.refine_positional_encoding != "none":
-            g_x = fourier_encode(points, self.freqs_point)[:, None].expand(B, C, P, -1)
-            g_R = fourier_encode(R.flatten(-2), self.freqs_pose)[:, :, None].expand(B, C, P, -1)
-            g_t = fourier_encode(t, self.freqs_pose)[:, :, None].expand(B, C, P, -1)
-            parts += [g_x, g_R, g_t]
+        g_x = fourier_encode(points, self.freqs_point)[:, None].expand(B, C, P, -1)
+        g_R = fourier_encode(R.flatten(-2), self.freqs_pose)[:, :, None].expand(B, C, P, -1)
+        g_t = fourier_encode(t, self.freqs_pose)[:, :, None].expand(B, C, P, -1)
+        parts = [feats, valid[..., None].to(feats.dtype), g_x, g_R, g_t]
         per_point = self.e_refine(torch.cat(parts, dim=-1))  # (B, C, P, 32)
         return self.to_token(per_point.flatten(-2))
 

@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from sparsepose_lite.model.config import SparsePoseConfig
-from sparsepose_lite.model.encoders import CNNEncoder, DinoViTEncoder, RGBEncoder, build_encoder
+from sparsepose_lite.model.encoders import CNNEncoder, DinoViTEncoder, build_encoder
 
 HAS_TIMM = importlib.util.find_spec("timm") is not None
 
@@ -20,13 +20,6 @@ def test_cnn_shapes_and_per_image_independence():
     torch.testing.assert_close(g1, glob[:1], atol=1e-5, rtol=1e-5)
     with pytest.raises(ValueError, match=r"\(N, 3, H, W\)"):
         enc(torch.rand(2, 1, 8, 8))
-
-
-def test_rgb_encoder_is_the_image():
-    enc = RGBEncoder(thumb=4)
-    x = torch.rand(2, 3, 16, 16)
-    feats, glob = enc(x)
-    assert torch.equal(feats, x) and glob.shape == (2, 48)
 
 
 def test_freeze_stops_gradients():

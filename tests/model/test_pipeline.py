@@ -21,6 +21,7 @@ from sparsepose_lite.model import (
     shipped_checkpoint,
 )
 from sparsepose_lite.model.inference import SHIPPED_CHECKPOINT
+from sparsepose_lite.model.pipeline import split_config
 from sparsepose_lite.search import SearchConfig
 
 from .conftest import tiny_config
@@ -102,3 +103,9 @@ def test_a_frozen_search_stage_stays_in_eval_mode():
     pipe.search.requires_grad_(False)
     pipe.train()
     assert pipe.paper.training and not pipe.search.training
+
+
+def test_a_removed_switch_is_read_at_its_one_value_and_refused_at_another():
+    assert split_config({"rotation_update": "6d", "n_points": 8}) == ({"n_points": 8}, None)
+    with pytest.raises(ValueError, match="rotation_update='axis_angle' is no longer supported"):
+        split_config({"rotation_update": "axis_angle"})

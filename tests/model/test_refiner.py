@@ -109,9 +109,8 @@ def test_points_behind_or_outside_are_invalid_and_zero():
     assert feats[0, 0, 0].tolist() == [1.0] * 4 and bool((feats[0, 0, 1:] == 0).all())
 
 
-@pytest.mark.parametrize("rotation_update", ["6d", "axis_angle"])
-def test_identity_delta_leaves_poses_unchanged(rotation_update):
-    cfg = tiny_config(rotation_update=rotation_update)
+def test_identity_delta_leaves_poses_unchanged():
+    cfg = tiny_config()
     ref = PoseRefiner(cfg, feature_dim=16)
     with torch.no_grad():
         ref.n_pose.last.weight.zero_()

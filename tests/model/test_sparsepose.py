@@ -10,11 +10,8 @@ from .conftest import make_batch, tiny_config
 # the paper's ablations (one table, in the config module) and the other switches
 SWITCHES = {
     **{name: changes for name, (_, changes) in ABLATIONS.items()},
-    "no_pose_inputs": dict(refine_positional_encoding="none"),
     "paired_input": dict(encoder_input="paired"),
-    "rgb_encoder": dict(encoder="rgb"),
     "direct_translation": dict(init_translation="direct"),
-    "axis_angle": dict(rotation_update="axis_angle"),
     "frobenius": dict(rotation_loss="frobenius", translation_residual="l2"),
     "loss_on_all_steps": dict(loss_on_all_steps=True),
 }
@@ -187,7 +184,7 @@ def test_paired_input_sees_the_reference_view():
     b = model(images2, K, mask, generator=torch.Generator().manual_seed(0))["R_init"]
     assert not torch.allclose(a[:, 1:], b[:, 1:])
     with pytest.raises(ValueError, match="paired"):
-        tiny_config(encoder_input="paired", encoder="rgb")
+        tiny_config(encoder_input="paired", encoder="dino")
 
 
 def test_rgb_refinement_samples_the_images_and_builds_no_feature_head(batch):
