@@ -3,20 +3,16 @@ start, and a pipeline is saved and loaded with both parts."""
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 import pytest
 import torch
 
-from sparsepose_lite.data.co3d import load_category
 from sparsepose_lite.model import (
     STARTS,
     PipelineConfig,
     PosePipeline,
     load_model,
     load_with_refiner,
-    predict_poses,
     save_model,
     shipped_checkpoint,
 )
@@ -25,49 +21,28 @@ from sparsepose_lite.model.pipeline import split_config
 from sparsepose_lite.search import SearchConfig
 
 from .conftest import tiny_config
-
-SAMPLE = "data/synthetic/sample"
-REFINER = SHIPPED_CHECKPOINT.with_name("sparsepose-quick-refiner-w6.pt")
-
-# sha256 (first 16 hex digits) of the float32 bytes of R_steps then t_steps that
-# predict_poses(..., return_steps=True) gave on frames 1, 3, 5 of each sequence, with one
-# thread, before the search stage moved out of the model's config.
-SHIPPED_POSES = {
-    ("chair", "quick", "init"): "cf4793da022729b8",
-    ("chair", "quick", "search"): "f61b98eb99c2c814",
-    ("chair", "w6", "init"): "2ea006361ce124db",
-    ("chair", "w6", "search"): "79c408113066a2ad",
-    ("car", "quick", "init"): "09b881b603703dd9",
-    ("car", "quick", "search"): "2f602c28f1db8fb6",
-    ("car", "w6", "init"): "30c58d04a3a8f88c",
-    ("car", "w6", "search"): "8f3f228710b9e952",
-}
-
-
-def _digest(out: dict[str, torch.Tensor]) -> str:
-    data = np.ascontiguousarray(out["R_steps"].numpy()).tobytes()
-    data += np.ascontiguousarray(out["t_steps"].numpy()).tobytes()
-    return hashlib.sha256(data).hexdigest()[:16]
+from .shipped_poses import REFERENCE, REFINER, shipped_poses
 
 
 @pytest.mark.skipif(
     not (SHIPPED_CHECKPOINT.exists() and REFINER.exists()), reason="no shipped checkpoint"
 )
 def test_the_shipped_checkpoints_give_the_same_poses_from_each_start():
-    models = {"quick": load_model(shipped_checkpoint()), "w6": load_with_refiner(REFINER)}
-    assert all(m.starts == STARTS for m in models.values())
-    got = {}
-    for cat in ("chair", "car"):
-        seq = load_category(SAMPLE, cat)[0]
-        idx = [0, 2, 4]
-        paths = [f"{SAMPLE}/{seq.frames[i].image_path}" for i in idx]
-        for name, model in models.items():
-            for start in STARTS:
-                out = predict_poses(
-                    model, paths, seq.K[idx], return_steps=True, search=start == "search"
-                )
-                got[(cat, name, start)] = _digest(out)
-    assert got == SHIPPED_POSES
+    """The reference is the poses of the package before the search stage moved out of the
+    model's config, made from the repository root with the package at commit 7b5bda0 on the
+    path (a checkout of it, e.g. ``git worktree add ../at-7b5bda0 7b5bda0``):
+
+        PYTHONPATH=../at-7b5bda0 python tests/model/shipped_poses.py
+    """
+    assert load_model(shipped_checkpoint()).starts == STARTS
+    assert load_with_refiner(REFINER).starts == STARTS
+    want = dict(np.load(REFERENCE))
+    got = shipped_poses()
+    assert sorted(got) == sorted(want) and len(got) == 16
+    for key, poses in got.items():
+        assert torch.allclose(
+            torch.from_numpy(poses), torch.from_numpy(want[key]), atol=1e-5, rtol=0
+        ), key
 
 
 @pytest.mark.skipif(not SHIPPED_CHECKPOINT.exists(), reason="no shipped checkpoint")
