@@ -1,18 +1,27 @@
 """The research drivers kept in ``docs/experiments/`` run as their README and the model card
 give them (here on fewer sequences) and print their tables."""
 
+import math
 import re
 import runpy
 from pathlib import Path
 
 import pytest
+import torch
+
+from sparsepose_lite.data.views import view_batch
+from sparsepose_lite.model import PipelineConfig, PosePipeline, SparsePoseConfig, save_model
+from sparsepose_lite.search import GroundYawSearch, SearchConfig
+from sparsepose_lite.search.polar import ground_frames
+from sparsepose_lite.search.view_head import view_targets
+from sparsepose_lite.world import TEST_CATEGORIES
 
 EXPERIMENTS = Path(__file__).parent.parent / "docs" / "experiments"
 
 
-def driver(name: str):
-    """The ``main`` of ``docs/experiments/NAME.py`` (imported, not run)."""
-    return runpy.run_path(str(EXPERIMENTS / f"{name}.py"), run_name="driver")["main"]
+def driver(name: str, what: str = "main"):
+    """``what`` (default: the ``main``) of ``docs/experiments/NAME.py`` (imported, not run)."""
+    return runpy.run_path(str(EXPERIMENTS / f"{name}.py"), run_name="driver")[what]
 
 
 def test_every_driver_is_listed_in_the_readme():
@@ -45,3 +54,40 @@ def test_accuracy_by_angle_counts_every_ordered_pair(capsys):
     pairs = sum(int(line.split()[1]) for line in first)
     assert pairs == 8 * 1 * 3 * 2  # 8 test categories x 1 sequence x C (C - 1) ordered pairs
     assert "corr(true, predicted angle)" in out and "wrong way" in out
+
+
+def test_the_gravity_prior_is_the_middle_of_the_worlds_up_directions():
+    """search_ablations' PRIOR_UP lies within 10 degrees of the mean true up direction of
+    held-out frames (a camera above the horizon looks down: the up direction has a negative z
+    in its frame)."""
+    b = view_batch(TEST_CATEGORIES, 32, 8, 2, seed=1, step=0)
+    up = view_targets(b["K"], b["R"], b["t"], b["ground_z"])["up"].double().mean(0)
+    prior = torch.tensor(driver("search_ablations", "PRIOR_UP"), dtype=torch.float64)
+    cos = float(up @ prior / (up.norm() * prior.norm()))
+    assert math.degrees(math.acos(min(1.0, cos))) < 10.0, (up, prior)
+
+
+def test_search_ablations_variants_each_change_one_step_of_the_shipped_stage(tmp_path):
+    ns = runpy.run_path(str(EXPERIMENTS / "search_ablations.py"), run_name="driver")
+    torch.manual_seed(0)
+    cfg = PipelineConfig(SparsePoseConfig(refine_steps=1, n_points=8), SearchConfig(n_angles=36))
+    pipe = PosePipeline.build(cfg).eval()
+    images = torch.rand(3, 3, 64, 64)
+    K = torch.tensor([[55.0, 0, 31.5], [0, 55.0, 31.5], [0, 0, 1]]).expand(3, 3, 3)
+    same = ns["variant"](pipe, GroundYawSearch, {}).search(images, K)
+    assert torch.equal(same["R"], pipe.search(images, K)["R"])
+    with torch.no_grad():
+        geo = pipe.search.view_geometry(images, K)
+        prior = ns["variant"](pipe, ns["PriorGravity"], {}).search.view_geometry(images, K)
+    assert torch.equal(prior["foot"], geo["foot"])
+    assert torch.allclose(prior["up"], torch.tensor(ns["PRIOR_UP"], dtype=torch.float64))
+    frames = ns["variant"](pipe, ns["ImagePlane"], {}).search.grid_frames(geo["up"], geo["foot"])
+    assert torch.allclose(frames[..., 0], ground_frames(geo["up"])[..., 0])
+    toward = -geo["foot"] / geo["foot"].norm(dim=-1, keepdim=True)
+    assert torch.allclose(frames[..., 2], toward)  # the plane faces the camera
+    for other in (0, 2):  # y is perpendicular to both
+        assert float((frames[..., 1] * frames[..., other]).sum(-1).abs().max()) < 1e-9
+    # its arguments parse and it refuses a model without a search stage
+    save_model(PosePipeline.build(PipelineConfig(cfg.model)), tmp_path / "plain.pt")
+    with pytest.raises(SystemExit, match="no search stage"):
+        ns["main"]([str(tmp_path / "plain.pt"), "--sequences", "1", "--views", "3"])

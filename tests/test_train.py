@@ -418,3 +418,17 @@ def test_a_refiner_trained_from_perturbed_truth_is_scored_from_perturbed_truth(t
     assert a["init_rra@30"] == b["init_rra@30"]
     # a start within |N(0, 15)| of the truth: every pair well within 90 degrees
     assert a["init_rra@30"] > 0.5
+
+
+def test_a_view_head_run_reads_the_search_ablations_switches_at_their_shipped_values(tmp_path):
+    """A view-head run's search fields (``--set``, an older run's config.json) go through the
+    checkpoints' conversion: ``gravity="learned"`` is read, ``gravity="prior"`` refused."""
+    from sparsepose_lite.model import SparsePose, SparsePoseConfig, save_model
+    from sparsepose_lite.search import SearchConfig
+    from sparsepose_lite.train.view_head import _with_search
+
+    save_model(SparsePose(SparsePoseConfig.from_dict(TINY_MODEL)), tmp_path / "m.pt")
+    pipe = _with_search(tmp_path / "m.pt", {"gravity": "learned", "n_angles": 36})
+    assert pipe.search.cfg == SearchConfig(n_angles=36)
+    with pytest.raises(ValueError, match="gravity='prior' is no longer supported"):
+        _with_search(tmp_path / "m.pt", {"gravity": "prior"})

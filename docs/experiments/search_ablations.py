@@ -5,10 +5,11 @@ fixed held-out sequences (``docs/learnability.md``, section 17).
 
 ``MODEL`` is a ``model.pt`` with a search stage (``sparsepose-lite train --stage view-head``;
 default: the shipped checkpoint). Each row changes one setting of the search
-(:class:`sparsepose_lite.search.stage.SearchConfig`) or of how its scores are used, and scores the
-poses on full frames of the held-out sequences (:func:`sparsepose_lite.evaluation.heldout_metrics`
-with ``full_frames=True``): RRA@15, RRA@30 and CC@0.2, means over C, and the seconds per
-sequence. Prints a markdown table.
+(:class:`sparsepose_lite.search.stage.SearchConfig`), one of its steps (the variants below,
+subclasses of :class:`~sparsepose_lite.search.stage.GroundYawSearch` holding the model's view
+head) or how its scores are used, and scores the poses on full frames of the held-out
+sequences (:func:`sparsepose_lite.evaluation.heldout_metrics` with ``full_frames=True``):
+RRA@15, RRA@30 and CC@0.2, means over C, and the seconds per sequence. Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -21,17 +22,56 @@ import torch
 
 from sparsepose_lite.evaluation import heldout_metrics
 from sparsepose_lite.evaluation.heldout import search_pose_sets
-from sparsepose_lite.model import load_model, shipped_checkpoint
+from sparsepose_lite.model import PosePipeline, load_model, shipped_checkpoint
 from sparsepose_lite.model.synchronise import synchronise_rotations
-from sparsepose_lite.search.polar import poses_from_yaw
+from sparsepose_lite.search import GroundYawSearch
+from sparsepose_lite.search.polar import ground_frames, poses_from_yaw
 
+PRIOR_UP = (0.0, -0.927, -0.375)
+"""The up direction, in camera coordinates (x right, y down, z forward), of a camera 22 degrees
+above the horizon looking down at the object with no roll, the middle of the world's orbits:
+what :class:`PriorGravity` uses for every view."""
+
+
+class PriorGravity(GroundYawSearch):
+    """The search without gravity from the view head: every view's up direction is
+    :data:`PRIOR_UP`."""
+
+    def view_geometry(self, images: torch.Tensor, K: torch.Tensor) -> dict[str, torch.Tensor]:
+        geo = super().view_geometry(images, K)
+        return {**geo, "up": torch.tensor(PRIOR_UP, dtype=torch.float64).expand_as(geo["up"])}
+
+
+class ImagePlane(GroundYawSearch):
+    """The search without the ground plane: the same polar grid laid on a plane through each
+    view's foot facing its camera (x right in the image, y up in the image)."""
+
+    def grid_frames(self, up: torch.Tensor, foot: torch.Tensor) -> torch.Tensor:
+        B = ground_frames(up)
+        toward = -foot / foot.norm(dim=-1, keepdim=True)
+        y = torch.linalg.cross(toward, B[..., 0], dim=-1)
+        return torch.stack([B[..., 0], y, toward], -1)
+
+
+#: Each row: the search stage's class and the changes to the shipped search config.
 VARIANTS = {
-    "search (as shipped)": {},
-    "no centre-offset search": {"offsets": 0},
-    "gravity: a fixed prior instead of the view head": {"gravity": "prior"},
-    "no ground plane: the polar grid on a plane facing the camera": {"ground": "image"},
-    "no object mask (the object's pixels kept in the warps)": {"object_threshold": 2.0},
+    "search (as shipped)": (GroundYawSearch, {}),
+    "no centre-offset search": (GroundYawSearch, {"offsets": 0}),
+    "gravity: a fixed prior instead of the view head": (PriorGravity, {}),
+    "no ground plane: the polar grid on a plane facing the camera": (ImagePlane, {}),
+    "no object mask (the object's pixels kept in the warps)": (
+        GroundYawSearch,
+        {"object_threshold": 2.0},
+    ),
 }
+
+
+def variant(model: PosePipeline, stage: type[GroundYawSearch], changes: dict) -> PosePipeline:
+    """``model`` with the search stage ``stage`` of its search config with ``changes``, holding
+    its view head's weights."""
+    search = stage(model.search.cfg.replace(**changes))
+    search.load_state_dict(model.search.state_dict())
+    return PosePipeline(model.paper, search.eval())
 
 
 def robust_averaging(model):
@@ -80,23 +120,20 @@ def row(name: str, pose_sets, views, sequences) -> str:
     return f"| {name} | " + " | ".join(cells) + f" | {secs:.2f} |"
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("model", nargs="?", default=str(shipped_checkpoint()))
     ap.add_argument("--sequences", type=int, default=8, help="sequences per held-out category")
     ap.add_argument("--views", default="3,5,9")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     views = tuple(int(v) for v in args.views.split(","))
     model = load_model(args.model)
     if model.search is None:
         raise SystemExit(f"{args.model}: no search stage (sparsepose-lite train --stage view-head)")
-    shipped = model.search.cfg
     print("| variant | RRA@15 | RRA@30 | CC@0.2 | s / sequence |\n|---|---:|---:|---:|---:|")
-    for name, change in VARIANTS.items():
-        model.search.cfg = shipped.replace(**change)
-        sets = only(search_pose_sets(model, refine=False), "init")
+    for name, (stage, changes) in VARIANTS.items():
+        sets = only(search_pose_sets(variant(model, stage, changes), refine=False), "init")
         print(row(name, sets, views, args.sequences), flush=True)
-    model.search.cfg = shipped
     print(row("robust averaging of the pairs' best shifts instead of joint inference",
               robust_averaging(model), views, args.sequences), flush=True)  # fmt: skip
     if model.refiner is not None:

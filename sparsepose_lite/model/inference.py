@@ -99,9 +99,8 @@ def save_model(
 def checkpoint_config(ckpt: dict[str, Any], path: str | os.PathLike) -> PipelineConfig:
     """The pipeline config a checkpoint dict stores (an older one's search config, inside the
     model config, read too: :func:`~sparsepose_lite.model.pipeline.split_config`)."""
-    model, search = split_config(ckpt["config"])
-    search = ckpt.get("search", search)
     try:
+        model, search = split_config(ckpt["config"], ckpt.get("search"))
         return PipelineConfig(
             SparsePoseConfig.from_dict(model),
             None if search is None else SearchConfig.from_dict(dict(search)),

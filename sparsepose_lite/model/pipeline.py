@@ -25,8 +25,8 @@ the search's config inside the model config; :func:`split_config` reads them.
 >>> pipe = PosePipeline.build(cfg)
 >>> pipe.starts, pipe.config == cfg
 (('init', 'search'), True)
->>> split_config({"image_size": 64, "rotation_update": "6d", "search": {"n_angles": 36}})
-({'image_size': 64}, {'n_angles': 36})
+>>> split_config({"image_size": 64, "rotation_update": "6d", "search": {"gravity": "learned"}})
+({'image_size': 64}, {})
 """
 
 from __future__ import annotations
@@ -47,24 +47,41 @@ __all__ = ["STARTS", "PipelineConfig", "PosePipeline", "split_config"]
 STARTS = ("init", "search")
 
 
-#: Fields that older checkpoints store and this code no longer has, with the one value it reads.
+#: Fields that older checkpoints store and this code no longer has, with the one value it reads:
+#: the model config's, and the search config's (the search's ablations, ``gravity="prior"`` and
+#: ``ground="image"``, are variants of the stage in ``docs/experiments/search_ablations.py``).
 REMOVED_FIELDS = {"rotation_update": "6d"}
+REMOVED_SEARCH_FIELDS = {"gravity": "learned", "ground": "plane"}
 
 
-def split_config(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any] | None]:
+def _without_removed(config: dict[str, Any], removed: dict[str, Any]) -> dict[str, Any]:
+    config = dict(config)
+    for name, value in removed.items():
+        if config.get(name, value) != value:
+            raise ValueError(f"{name}={config[name]!r} is no longer supported (only {value!r})")
+        config.pop(name, None)
+    return config
+
+
+def split_config(
+    config: dict[str, Any], search: dict[str, Any] | None = None
+) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """A stored model config as ``(SparsePoseConfig fields, SearchConfig fields or None)``:
     checkpoints written before the pipeline kept the search's fields under ``"search"``, and
-    the fields of :data:`REMOVED_FIELDS`.
+    the fields of :data:`REMOVED_FIELDS` and :data:`REMOVED_SEARCH_FIELDS`.
+
+    Args:
+        config: the stored model config.
+        search: the stored search config, where it is stored beside the model config (newer
+            checkpoints); ``None``: the one inside ``config``, if any.
 
     Raises:
         ValueError: a removed field with another value than the one this code implements.
     """
-    config = dict(config)
-    for name, value in REMOVED_FIELDS.items():
-        if config.get(name, value) != value:
-            raise ValueError(f"{name}={config[name]!r} is no longer supported (only {value!r})")
-        config.pop(name, None)
-    return config, config.pop("search", None)
+    model = _without_removed(config, REMOVED_FIELDS)
+    inline = model.pop("search", None)
+    search = inline if search is None else search
+    return model, None if search is None else _without_removed(search, REMOVED_SEARCH_FIELDS)
 
 
 @dataclass(frozen=True)

@@ -6,13 +6,13 @@ fails past about 60 degrees (``docs/learnability.md``, sections 14-16). This sta
 initial poses another way, and SparsePose's refiner then starts from them
 (:mod:`sparsepose_lite.model.searched_poses`; the methods ``search`` and ``sparsepose-search``).
 
-Its inductive biases, each a switch of :class:`~sparsepose_lite.search.stage.SearchConfig`
-measured with and without (``docs/learnability.md``, section 17):
+Its inductive biases, each measured with and without (``docs/learnability.md``, section 17;
+``docs/experiments/search_ablations.py``):
 
-* **a ground plane** under the object (``ground``): the cameras of an object-centred capture all
+* **a ground plane** under the object: the cameras of an object-centred capture all
   see the ground around the object's foot; resampled on a polar grid about the foot, in a frame
   that turns with the camera, two views' ground differs by a circular shift, their relative yaw;
-* **gravity** (``gravity``): each view's up direction, from one frame, fixes the plane and the
+* **gravity**: each view's up direction, from one frame, fixes the plane and the
   rest of the rotation (pitch and roll); only the yaw is searched.
 
 Modules, bottom to top:

@@ -15,8 +15,10 @@ Steps (each in its own module):
 
 This is a **departure from the paper**: SparsePose regresses the initial poses from global
 image features. Its inductive biases are a ground plane under the object and gravity (the
-cameras orbit an upright object); both are switches of :class:`SearchConfig` (``ground``,
-``gravity``), measured with and without in ``docs/learnability.md`` (section 17).
+cameras orbit an upright object), measured with and without in ``docs/learnability.md``
+(section 17; the variants without them are ``docs/experiments/search_ablations.py``'s,
+subclasses of :class:`GroundYawSearch` that override :meth:`~GroundYawSearch.view_geometry`
+or :meth:`~GroundYawSearch.grid_frames`).
 
 >>> stage = GroundYawSearch(SearchConfig(n_angles=36, offsets=0))
 >>> K = torch.tensor([[55.0, 0, 31.5], [0, 55.0, 31.5], [0, 0, 1]]).expand(3, 3, 3)
@@ -40,12 +42,7 @@ from .polar import ground_frames, polar_ground_points, poses_from_yaw, sample_po
 from .scores import offset_grid, pairwise_yaw_scores
 from .view_head import ViewGeometryHead, foot_in_camera
 
-__all__ = ["SearchConfig", "GroundYawSearch", "PRIOR_UP"]
-
-PRIOR_UP = (0.0, -0.927, -0.375)
-"""The up direction, in camera coordinates (x right, y down, z forward), of a camera 22 degrees
-above the horizon looking down at the object with no roll, the middle of the world's orbits:
-what ``gravity="prior"`` uses for every view."""
+__all__ = ["SearchConfig", "GroundYawSearch"]
 
 
 @dataclass(frozen=True)
@@ -66,17 +63,8 @@ class SearchConfig:
     """Samples whose predicted object probability exceeds this are left out."""
     temperature: float = 0.05
     """NCC differences of this size are one nat of log-score in the joint inference."""
-    gravity: str = "learned"
-    """``"learned"``: each view's up direction from the head; ``"prior"``: :data:`PRIOR_UP`."""
-    ground: str = "plane"
-    """``"plane"``: the polar grid on the ground plane; ``"image"``: the same polar grid laid on a
-    plane facing the camera at the foot (no ground-plane geometry)."""
 
     def __post_init__(self) -> None:
-        if self.gravity not in ("learned", "prior"):
-            raise ValueError(f"gravity must be 'learned' or 'prior', got {self.gravity!r}")
-        if self.ground not in ("plane", "image"):
-            raise ValueError(f"ground must be 'plane' or 'image', got {self.ground!r}")
         if self.n_angles < 8 or self.offsets < 0 or self.temperature <= 0:
             raise ValueError("n_angles must be >= 8, offsets >= 0 and temperature > 0")
 
@@ -111,19 +99,14 @@ class GroundYawSearch(nn.Module):
         ``object_prob (C, 1, S, S)`` (float64 geometry)."""
         out = self.head(images, K[:, 0, 0].to(images.dtype))
         up = out["up"].double()
-        if self.cfg.gravity == "prior":
-            up = torch.tensor(PRIOR_UP, dtype=torch.float64).expand_as(up)
         foot = foot_in_camera(out["foot_px"].double(), out["log_depth"].double(), K.double())
         return {"up": up, "foot": foot, "object_prob": torch.sigmoid(out["mask_logits"])[:, None]}
 
-    def _frames(self, up: torch.Tensor, foot: torch.Tensor) -> torch.Tensor:
-        if self.cfg.ground == "plane":
-            return ground_frames(up)
-        # a plane through the foot facing the camera: x right in the image, y "up" in the image
-        B = ground_frames(up)
-        toward = -foot / foot.norm(dim=-1, keepdim=True)
-        y = torch.linalg.cross(toward, B[..., 0], dim=-1)
-        return torch.stack([B[..., 0], y, toward], -1)
+    def grid_frames(self, up: torch.Tensor, foot: torch.Tensor) -> torch.Tensor:
+        """The frames ``(C, 3, 3)`` the views' polar grids lie in, about their feet
+        ``foot (C, 3)``: each view's ground plane, from its up direction ``up (C, 3)``
+        (:func:`~sparsepose_lite.search.polar.ground_frames`)."""
+        return ground_frames(up)
 
     @torch.no_grad()
     def forward(self, images: torch.Tensor, K: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -142,7 +125,7 @@ class GroundYawSearch(nn.Module):
         check_shape(K, "K", (C, 3, 3))
         cfg = self.cfg
         geo = self.view_geometry(images, K)
-        frames = self._frames(geo["up"], geo["foot"])
+        frames = self.grid_frames(geo["up"], geo["foot"])
         lo, hi, n = cfg.radii
         radii = torch.linspace(lo, hi, int(n), dtype=torch.float64)
         gray = images.float().mean(1, keepdim=True)

@@ -20,7 +20,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         default="pose",
         choices=("pose", "view-head"),
         help="pose: the SparsePose model (default); view-head: the ground yaw search's view head "
-        "on top of --init-from (then --set sets search fields, e.g. --set gravity=prior)",
+        "on top of --init-from (then --set sets search fields, e.g. --set offsets=0)",
     )
     _add_data_arguments(p)
     p.add_argument(

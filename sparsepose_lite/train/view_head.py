@@ -81,13 +81,14 @@ def view_head_metrics(head, sequences: int = 64, seed: int = 5_000) -> dict[str,
 def _with_search(init_from: str | Path, search: dict):
     """The ``init_from`` pipeline with a search stage (its own head kept if it has one)."""
     from ..model.inference import load_model
-    from ..model.pipeline import PosePipeline
+    from ..model.pipeline import PosePipeline, split_config
     from ..search.stage import GroundYawSearch, SearchConfig
 
     start = load_model(init_from)
     if start.search is not None:
         return start
-    return PosePipeline(start.paper, GroundYawSearch(SearchConfig.from_dict(dict(search))))
+    search = SearchConfig.from_dict(split_config({}, dict(search))[1])
+    return PosePipeline(start.paper, GroundYawSearch(search))
 
 
 def train_view_head(

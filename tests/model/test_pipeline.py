@@ -84,3 +84,25 @@ def test_a_removed_switch_is_read_at_its_one_value_and_refused_at_another():
     assert split_config({"rotation_update": "6d", "n_points": 8}) == ({"n_points": 8}, None)
     with pytest.raises(ValueError, match="rotation_update='axis_angle' is no longer supported"):
         split_config({"rotation_update": "axis_angle"})
+
+
+def test_the_search_ablations_switches_are_read_at_the_shipped_values_and_refused_at_others(
+    tmp_path,
+):
+    old = {"n_points": 8, "search": {"gravity": "learned", "ground": "plane", "n_angles": 36}}
+    assert split_config(old) == ({"n_points": 8}, {"n_angles": 36})
+    assert split_config({}, {"gravity": "learned"}) == ({}, {})
+    for name, value in (("gravity", "prior"), ("ground", "image")):
+        with pytest.raises(ValueError, match=f"{name}='{value}' is no longer supported"):
+            split_config({"search": {name: value}})
+    # a checkpoint that stores them beside the model config loads, or names the file
+    pipe = PosePipeline.build(PipelineConfig(tiny_config(), SearchConfig(n_angles=36)))
+    save_model(pipe, tmp_path / "m.pt")
+    ckpt = torch.load(tmp_path / "m.pt", weights_only=True)
+    for value, ok in (("learned", True), ("prior", False)):
+        torch.save({**ckpt, "search": {**ckpt["search"], "gravity": value}}, tmp_path / "old.pt")
+        if ok:
+            assert load_model(tmp_path / "old.pt").config == pipe.config
+        else:
+            with pytest.raises(ValueError, match="old.pt: bad config: gravity='prior'"):
+                load_model(tmp_path / "old.pt")

@@ -39,20 +39,3 @@ def test_view_targets_and_foot_in_camera_agree():
     world = (R.transpose(1, 2) @ (foot - t)[..., None])[..., 0]
     assert torch.allclose(world[:, :2], torch.zeros(3, 2, dtype=torch.float64), atol=1e-5)
     assert math.isclose(float(world[0, 2]), seq.scene.surroundings.ground_z, abs_tol=1e-5)
-
-
-def test_the_gravity_prior_is_the_middle_of_the_worlds_up_directions():
-    """PRIOR_UP lies within 10 degrees of the mean true up direction of held-out frames (a
-    camera above the horizon looks down: the up direction has a negative z in its frame)."""
-    import math
-
-    from sparsepose_lite.data.views import view_batch
-    from sparsepose_lite.search.stage import PRIOR_UP
-    from sparsepose_lite.search.view_head import view_targets
-    from sparsepose_lite.world import TEST_CATEGORIES
-
-    b = view_batch(TEST_CATEGORIES, 32, 8, 2, seed=1, step=0)
-    up = view_targets(b["K"], b["R"], b["t"], b["ground_z"])["up"].double().mean(0)
-    prior = torch.tensor(PRIOR_UP, dtype=torch.float64)
-    cos = float(up @ prior / (up.norm() * prior.norm()))
-    assert math.degrees(math.acos(min(1.0, cos))) < 10.0, (up, prior)
