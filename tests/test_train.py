@@ -432,3 +432,36 @@ def test_a_view_head_run_reads_the_search_ablations_switches_at_their_shipped_va
     assert pipe.search.cfg == SearchConfig(n_angles=36)
     with pytest.raises(ValueError, match="gravity='prior' is no longer supported"):
         _with_search(tmp_path / "m.pt", {"gravity": "prior"})
+
+
+def test_a_training_checkpoint_written_before_the_pipeline_resumes(tmp_path):
+    """An older checkpoint.pt stores the removed ``rotation_update`` and ``search`` in its
+    model config (and a run may have set ``rotation_update`` in its overrides): resume reads
+    them as load_model does, and refuses the values this code does not implement."""
+    from sparsepose_lite.train.setup import prepare_run
+
+    cfg = tiny_config(model_overrides={**TINY_MODEL, "rotation_update": "6d"})
+    out = tmp_path / "run"
+    with pytest.raises(ValueError, match="rotation_update='axis_angle' is no longer supported"):
+        prepare_run(
+            replace(cfg, model_overrides={"rotation_update": "axis_angle"}), out, "cpu", False
+        )
+    prepare_run(replace(cfg, model_overrides=TINY_MODEL), out, "cpu", False).checkpointer.save(
+        3, 1.0
+    )
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+
+    def written_the_old_way(**config):
+        run_config = {**json.loads(state["run_config"]), "model_overrides": cfg.model_overrides}
+        old = {**state, "config": {**state["config"], **config}}
+        torch.save({**old, "run_config": json.dumps(run_config)}, out / "checkpoint.pt")
+
+    for bad, match in (({"search": {}}, "search stage"), ({"n_points": 8}, "n_points=8")):
+        written_the_old_way(rotation_update="6d", **bad)
+        with pytest.raises(ValueError, match=match):
+            prepare_run(cfg, out, "cpu", True)
+    written_the_old_way(rotation_update="6d", search=None)
+    run = prepare_run(cfg, out, "cpu", True)
+    assert run.step == 3
+    for k, v in state["model"].items():
+        assert torch.equal(run.model.state_dict()[k], v), k

@@ -93,7 +93,10 @@ class Checkpointer:
 
         Raises:
             FileNotFoundError: no checkpoint in the folder.
-            ValueError: the checkpoint was trained with another run config.
+            ValueError: the checkpoint was trained with another run config, or holds another
+                model (its stored model config read as
+                :func:`~sparsepose_lite.model.inference.checkpoint_config` reads a model
+                checkpoint's, older fields included).
         """
         if not self.path.exists():
             raise FileNotFoundError(f"--resume: no checkpoint at {self.path}")
@@ -104,6 +107,7 @@ class Checkpointer:
                 f"--resume: {self.path} was trained with another config; "
                 "use the same preset and options, or a new --out"
             )
+        self._check_model_config(state)
         self.model.load_state_dict(state["model"])
         self.opt.load_state_dict(state["optimizer"])
         self.sched.load_state_dict(state["scheduler"])
@@ -111,6 +115,24 @@ class Checkpointer:
         gen_state = state["point_generator"]
         self.point_gen.set_state(gen_state.cpu() if device.type == "cpu" else gen_state)
         return int(state["step"]), float(state["train_seconds"])
+
+    def _check_model_config(self, state: dict[str, Any]) -> None:
+        """Refuse a checkpoint whose stored model config is not this run's model's."""
+        from ..model.config import config_differences
+        from ..model.inference import checkpoint_config
+
+        stored = checkpoint_config(state, self.path)
+        if stored.search is not None:
+            raise ValueError(
+                f"--resume: {self.path} holds a search stage in its model config, which "
+                "training no longer builds; train the search's view head with --stage view-head"
+            )
+        diff = config_differences(stored.model, self.model.cfg)
+        if diff:
+            raise ValueError(
+                f"--resume: {self.path} holds another model than this run's: "
+                + ", ".join(f"{k}={a!r} (run: {b!r})" for k, (a, b) in diff.items())
+            )
 
     def save(self, step: int, seconds: float) -> None:
         """Write ``checkpoint.pt`` and ``model.pt`` (atomically; main process only)."""

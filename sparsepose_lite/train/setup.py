@@ -62,19 +62,23 @@ def init_device(device: str, procs: Processes):
 
 def model_config(cfg: RunConfig):
     """The run's :class:`~sparsepose_lite.model.config.SparsePoseConfig`: the model preset, the
-    run's input side, then the overrides (through ``from_dict``, which validates them and turns
-    JSON lists back into tuples)."""
+    run's input side, then the overrides (read as a checkpoint's stored config is,
+    :func:`~sparsepose_lite.model.pipeline.split_config`, so that an older run's config.json
+    still reads; then ``from_dict``, which validates them and turns JSON lists back into
+    tuples)."""
     import importlib
 
     from ..model.config import SparsePoseConfig, get_preset
+    from ..model.pipeline import split_config
 
-    model_cfg = SparsePoseConfig.from_dict(
-        {
-            **get_preset(cfg.model_preset).to_dict(),
-            "image_size": cfg.image_size,
-            **cfg.model_overrides,
-        }
-    )
+    preset = get_preset(cfg.model_preset).to_dict()
+    fields, search = split_config({**preset, "image_size": cfg.image_size, **cfg.model_overrides})
+    if search is not None:
+        raise ValueError(
+            f"model_overrides: search={search!r}: the search stage is no longer part of the "
+            "model config; train its view head with --stage view-head"
+        )
+    model_cfg = SparsePoseConfig.from_dict(fields)
     if model_cfg.encoder == "dino":
         try:
             importlib.import_module("timm")
