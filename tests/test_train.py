@@ -430,8 +430,11 @@ def test_a_view_head_run_reads_the_search_ablations_switches_at_their_shipped_va
     save_model(SparsePose(SparsePoseConfig.from_dict(TINY_MODEL)), tmp_path / "m.pt")
     pipe = _with_search(tmp_path / "m.pt", {"gravity": "learned", "n_angles": 36})
     assert pipe.search.cfg == SearchConfig(n_angles=36)
-    with pytest.raises(ValueError, match="gravity='prior' is no longer supported"):
-        _with_search(tmp_path / "m.pt", {"gravity": "prior"})
+    # refused even where the model already holds a search stage (whose config it keeps)
+    save_model(pipe, tmp_path / "with_search.pt")
+    for path in ("m.pt", "with_search.pt"):
+        with pytest.raises(ValueError, match="gravity='prior' is no longer supported"):
+            _with_search(tmp_path / path, {"gravity": "prior"})
 
 
 def test_a_training_checkpoint_written_before_the_pipeline_resumes(tmp_path):

@@ -84,10 +84,10 @@ def _with_search(init_from: str | Path, search: dict):
     from ..model.pipeline import PosePipeline, split_config
     from ..search.stage import GroundYawSearch, SearchConfig
 
+    search = SearchConfig.from_dict(split_config({}, dict(search))[1])
     start = load_model(init_from)
     if start.search is not None:
         return start
-    search = SearchConfig.from_dict(split_config({}, dict(search))[1])
     return PosePipeline(start.paper, GroundYawSearch(search))
 
 
