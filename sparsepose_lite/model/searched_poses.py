@@ -20,21 +20,9 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from ..cameras import crop_resize_intrinsics
-from ..data.crops import assemble_views
+from ..data.crops import assemble_views, resize_frames
 
 __all__ = ["search_poses"]
-
-
-def _resized(frames: torch.Tensor, K: torch.Tensor, size: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Frames ``(C, 3, H, W)`` resized to ``size x size`` and their intrinsics."""
-    H, W = frames.shape[-2:]
-    if (H, W) != (size, size):
-        frames = F.interpolate(
-            frames, size=(size, size), mode="bilinear", align_corners=False, antialias=True
-        )
-    box = torch.tensor([0.0, 0.0, float(W), float(H)], dtype=torch.float64).expand(len(K), 4)
-    return frames.clamp(0, 1), crop_resize_intrinsics(K.double(), box, (size, size))
 
 
 @torch.no_grad()
@@ -44,8 +32,7 @@ def search_poses(
     """Poses of C full frames by the search, refined (module docstring).
 
     Args:
-        model: a :class:`~sparsepose_lite.model.SparsePose` with a search stage
-            (``cfg.search`` set).
+        model: a :class:`~sparsepose_lite.model.pipeline.PosePipeline` with a search stage.
         frames: ``(C, 3, H, W)`` full frames, float RGB in [0, 1].
         K: ``(C, 3, 3)`` their pixel intrinsics.
         refine: run the refiner from the searched poses (the model must have one).
@@ -56,15 +43,16 @@ def search_poses(
         ``R_steps``, ``t_steps`` (``(T+1, C, ...)``: step 0 is the search), ``boxes (C, 4)``
         (the crops, in ``frames`` pixels).
     """
-    if model.search is None:
-        raise ValueError("this model has no search stage (its config's search is None)")
+    if getattr(model, "search", None) is None:
+        raise ValueError("this model has no search stage (train one: train --stage view-head)")
     if refine and model.refiner is None:
         raise ValueError("refine=True needs a model with a refiner (init_only is set)")
     device = next(model.parameters()).device
     was_training = model.training
     model.eval()
     try:
-        small, K_small = _resized(frames.float(), K, model.search.cfg.image_size)
+        S = model.search.cfg.image_size
+        small, K_small = resize_frames(frames.float(), K, (S, S))
         found = model.search(small.to(device), K_small.to(device))
         masks = F.interpolate(
             found["object_prob"].float().cpu(), size=frames.shape[-2:], mode="bilinear"
