@@ -18,6 +18,20 @@ def test_atomic_writes_leave_no_temporary_file_and_replace_whole(tmp_path):
     assert (p.stat().st_mode & 0o777) == 0o644
 
 
+@pytest.mark.parametrize("umask", [0o022, 0o027, 0o077], ids=oct)
+def test_atomic_writes_give_the_mode_of_a_plain_open(tmp_path, umask):
+    old = os.umask(umask)
+    try:
+        with open(tmp_path / "plain.bin", "wb") as f:
+            f.write(b"x")
+        files.atomic_write_bytes(tmp_path / "atomic.bin", b"x")
+        files.atomic_torch_save({"w": torch.zeros(1)}, tmp_path / "atomic.pt")
+    finally:
+        os.umask(old)
+    modes = {p.name: p.stat().st_mode & 0o777 for p in tmp_path.iterdir()}
+    assert modes == dict.fromkeys(("plain.bin", "atomic.bin", "atomic.pt"), 0o666 & ~umask)
+
+
 def test_a_failed_write_keeps_the_old_file(tmp_path):
     p = tmp_path / "a.json"
     files.write_json(p, {"a": 1})

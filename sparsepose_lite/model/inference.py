@@ -20,7 +20,6 @@ Example:
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -33,6 +32,7 @@ from PIL import Image, UnidentifiedImageError
 from .. import __version__
 from .._checks import load_torch_file
 from ..cameras import crop_resize_intrinsics
+from ..files import atomic_torch_save
 from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
 from .sparsepose import SparsePose
 from .synchronise import synchronised_poses
@@ -70,21 +70,12 @@ def save_model(
     ``half=True`` stores the floating-point weights as float16 (half the file size, for a
     checkpoint committed to the repository); :func:`load_model` casts them back to float32.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(fd)
-    try:
-        ckpt = model_checkpoint(model, **extra)
-        if half:
-            ckpt["state_dict"] = {
-                k: v.half() if v.is_floating_point() else v for k, v in ckpt["state_dict"].items()
-            }
-        torch.save(ckpt, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    ckpt = model_checkpoint(model, **extra)
+    if half:
+        ckpt["state_dict"] = {
+            k: v.half() if v.is_floating_point() else v for k, v in ckpt["state_dict"].items()
+        }
+    atomic_torch_save(ckpt, path)
 
 
 def load_model(

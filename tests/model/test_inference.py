@@ -291,3 +291,13 @@ def test_grayscale_arrays_are_repeated_to_rgb(model, spy):
         predict_poses(model, [rgb, torch.rand(2, 32, 32)], _K(2))
     with pytest.raises(ValueError, match=r"^image 0: dtype torch.int64 is not supported"):
         predict_poses(model, [torch.zeros(3, 32, 32, dtype=torch.int64), rgb], _K(2))
+
+
+def test_saved_model_has_the_mode_of_a_plain_open(model, tmp_path):
+    old = os.umask(0o022)
+    try:
+        save_model(model, tmp_path / "model.pt")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "model.pt").stat().st_mode & 0o777 == 0o644
+    assert os.listdir(tmp_path) == ["model.pt"]
