@@ -1,5 +1,7 @@
+import argparse
 import os
 import pickle
+import re
 import subprocess
 import sys
 import types
@@ -35,6 +37,34 @@ def test_every_subcommand_has_help():
             parser.parse_args([name, "--help"])
         except SystemExit as e:
             assert e.code == 0
+
+
+def _subcommand_parsers() -> dict[str, argparse.ArgumentParser]:
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(sub.choices)
+
+
+def _shown(default) -> list[str]:
+    """How a default may be written in a help line: ``5``, ``a b``, ``a,b``."""
+    if isinstance(default, (list, tuple)):
+        return [" ".join(map(str, default)), ",".join(map(str, default))]
+    return [str(default)]
+
+
+@pytest.mark.parametrize("name", list(SUBCOMMANDS))
+def test_every_option_with_a_default_shows_it_in_its_help(name):
+    sub = _subcommand_parsers()[name]
+    formatter = sub._get_formatter()
+    missing = []
+    for action in sub._actions:
+        default = action.default
+        if default is None or default is False or default == argparse.SUPPRESS or default == []:
+            continue  # nothing to show: an unset option, a switch, a list that starts empty
+        text = " ".join(formatter._expand_help(action).split()) if action.help else ""
+        if not any(re.search(rf"default:? {re.escape(d)}\b", text) for d in _shown(default)):
+            missing.append(f"{'/'.join(action.option_strings)} (default {default!r}): {text!r}")
+    assert not missing, f"{name} --help hides defaults: " + "; ".join(missing)
 
 
 def test_info_prints_conventions(capsys):

@@ -6,6 +6,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+#: The methods ``evaluate`` scores without ``--methods``.
+DEFAULT_METHODS = ("identity", "random", "opencv", "colmap")
+
 
 def parse_views(text: str) -> list[int]:
     """``"3-9"`` -> ``[3, ..., 9]``; ``"3,5,9"`` -> ``[3, 5, 9]``; ``"5"`` -> ``[5]``.
@@ -74,9 +77,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--methods",
         nargs="+",
-        default=["identity", "random", "opencv", "colmap"],
+        default=list(DEFAULT_METHODS),
         help="comma- or space-separated: identity random opencv colmap sparsepose init "
-        "sparsepose-sync search sparsepose-search",
+        f"sparsepose-sync search sparsepose-search (default: {' '.join(DEFAULT_METHODS)})",
     )
     parser.add_argument(
         "--checkpoint",
@@ -84,17 +87,26 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         help="weights of the learned methods (default: the shipped checkpoint)",
     )
     parser.add_argument(
-        "--views", default="3-9", help="numbers of views C: a range 3-9 or a list 3,5,9"
+        "--views",
+        default="3-9",
+        help="numbers of views C: a range 3-9 or a list 3,5,9 (default: %(default)s)",
     )
     parser.add_argument(
-        "--sequences", type=int, default=10, metavar="N", help="sequences per category"
+        "--sequences",
+        type=int,
+        default=10,
+        metavar="N",
+        help="sequences per category (default: %(default)s)",
     )
     parser.add_argument("--out", required=True, help="output folder; an existing one is resumed")
     parser.add_argument(
         "--categories", nargs="+", default=None, help="a subset of the root's categories"
     )
     parser.add_argument(
-        "--seed", type=int, default=0, help="evaluation seed (views, order, methods)"
+        "--seed",
+        type=int,
+        default=0,
+        help="evaluation seed (views, order, methods; default: %(default)s)",
     )
     add_run_options(parser)
 

@@ -16,7 +16,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--checkpoint", default=None, help="weights of the learned methods (default: shipped)"
     )
-    parser.add_argument("--views", default="3,9", help="numbers of input views C: 3,9 or 3-9")
+    parser.add_argument(
+        "--views", default="3,9", help="numbers of input views C: 3,9 or 3-9 (default: %(default)s)"
+    )
     parser.add_argument("--out", required=True, help="output folder; an existing one is resumed")
     parser.add_argument(
         "--methods",
@@ -30,22 +32,38 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=3,
         metavar="N",
-        help="sequences in all (categories in turn)",
+        help="sequences in all (categories in turn; default: %(default)s)",
     )
     parser.add_argument(
         "--categories", nargs="+", default=None, help="a subset of the root's categories"
     )
-    parser.add_argument("--steps", type=int, default=400, help="optimisation steps per fit")
+    parser.add_argument(
+        "--steps", type=int, default=400, help="optimisation steps per fit (default: %(default)s)"
+    )
     parser.add_argument(
         "--seconds", type=float, default=None, help="time budget per fit (default: none)"
     )
-    parser.add_argument("--image-size", type=int, default=64, help="side of the crops (pixels)")
-    parser.add_argument("--heldout", type=int, default=4, help="held-out frames per sequence")
     parser.add_argument(
-        "--pose-lr", type=float, default=1e-3, help="pose refinement's learning rate (0: off)"
+        "--image-size",
+        type=int,
+        default=64,
+        help="side of the crops in pixels (default: %(default)s)",
     )
-    parser.add_argument("--device", default="cpu", help="torch device (only cpu is supported)")
-    parser.add_argument("--seed", type=int, default=0, help="evaluation seed (views, order)")
+    parser.add_argument(
+        "--heldout", type=int, default=4, help="held-out frames per sequence (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--pose-lr",
+        type=float,
+        default=1e-3,
+        help="pose refinement's learning rate (0: off; default: %(default)s)",
+    )
+    parser.add_argument(
+        "--device", default="cpu", help="torch device (only cpu is supported; default: %(default)s)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="evaluation seed (views, order; default: %(default)s)"
+    )
     add_run_options(parser)
 
 

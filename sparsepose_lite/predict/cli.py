@@ -58,7 +58,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="output folder: cameras.json, a COLMAP text model, transforms.json, cameras.png",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the method's randomness")
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the method's randomness (default: %(default)s)"
+    )
     parser.add_argument("--threads", type=int, default=None, help="torch threads")
 
 

@@ -38,8 +38,17 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "sparsepose,sparsepose-sync,search,sparsepose-search; those not installed, and the "
         "search methods with a checkpoint without a search stage, are skipped)",
     )
-    parser.add_argument("--sequences", type=int, default=None, help="sequences per category")
-    parser.add_argument("--views", default=None, help="numbers of views, e.g. 3-9 or 3,5,9")
+    parser.add_argument(
+        "--sequences",
+        type=int,
+        default=None,
+        help="sequences per category (default: the plan's, see --quick and --full)",
+    )
+    parser.add_argument(
+        "--views",
+        default=None,
+        help="numbers of views, e.g. 3-9 or 3,5,9 (default: the plan's, see --quick and --full)",
+    )
     parser.add_argument("--categories", nargs="+", default=None, help="a subset of categories")
     parser.add_argument(
         "--ablation-steps",

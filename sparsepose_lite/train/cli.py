@@ -19,18 +19,22 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         "--stage",
         default="pose",
         choices=("pose", "view-head"),
-        help="pose: the SparsePose model (default); view-head: the ground yaw search's view head "
-        "on top of --init-from (then --set sets search fields, e.g. --set gravity=prior)",
+        help="pose: the SparsePose model; view-head: the ground yaw search's view head "
+        "on top of --init-from (then --set sets search fields, e.g. --set gravity=prior; "
+        "default: %(default)s)",
     )
     _add_data_arguments(p)
     p.add_argument(
         "--preset",
         default="quick",
         choices=sorted(RUN_PRESETS),
-        help="quick: ~10 CPU minutes; cpu: a longer CPU run; paper: the paper's table",
+        help="quick: ~10 CPU minutes; cpu: a longer CPU run; paper: the paper's table "
+        "(default: %(default)s)",
     )
     p.add_argument("--out", required=True, help="run folder (checkpoints, metrics, plots)")
-    p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
+    p.add_argument(
+        "--device", default="cpu", choices=["cpu", "cuda"], help="(default: %(default)s)"
+    )
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--steps", type=int, help="override the preset's number of steps")
     p.add_argument("--batch-size", type=int, help="sequences per step (per process)")

@@ -356,22 +356,41 @@ def pretrain_encoder(
 
 def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="where to write the encoder file (.pt)")
-    p.add_argument("--preset", default="cpu", help="model preset whose CNN is pretrained")
-    p.add_argument("--steps", type=int, default=PretrainConfig.steps)
+    p.add_argument(
+        "--preset",
+        default="cpu",
+        help="model preset whose CNN is pretrained (default: %(default)s)",
+    )
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=PretrainConfig.steps,
+        help="training steps (default: %(default)s)",
+    )
     p.add_argument("--minutes", type=float, help="stop after this much time")
-    p.add_argument("--image-size", type=int, default=PretrainConfig.image_size)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--image-size",
+        type=int,
+        default=PretrainConfig.image_size,
+        help="side of the rendered crops in pixels (default: %(default)s)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the data and the weights (default: %(default)s)",
+    )
     p.add_argument(
         "--geometry-weight",
         type=float,
         default=PretrainConfig.geometry_weight,
-        help="weight of the up/light direction task (0 = off)",
+        help="weight of the up/light direction task (0 = off; default: %(default)s)",
     )
     p.add_argument(
         "--dense-weight",
         type=float,
         default=PretrainConfig.dense_weight,
-        help="weight of the dense correspondence task (0 = off)",
+        help="weight of the dense correspondence task (0 = off; default: %(default)s)",
     )
     p.add_argument("--no-progress", action="store_true")
 
