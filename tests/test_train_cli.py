@@ -135,3 +135,31 @@ def test_a_root_without_a_train_split_or_its_set_lists_is_named(tmp_path):
         FileNotFoundError, match="set_lists_fewview_dev.json not found; .*--data-subset"
     ):
         train(tiny_config(data=SAMPLE, data_subset="fewview_dev"), tmp_path / "b", progress=False)
+
+
+def test_more_views_than_the_model_takes_are_refused_before_the_run_folder_is_written(
+    tmp_path, capsys
+):
+    out = tmp_path / "run"
+    argv = ["train", "--out", str(out), "--views", "3-50", "--steps", "1", "--no-progress"]
+    assert main(argv + ["--batch-size", "1", "--workers", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("sparsepose-lite train: error: --views 3-50") and "at most 16" in err
+    assert len(err.splitlines()) == 1 and not out.exists()
+
+
+@pytest.mark.parametrize(
+    "item, expected",
+    [
+        ("n_points=abc", "n_points expects an integer, got 'abc'"),
+        ("n_points=1.5", "n_points expects an integer, got 1.5"),
+        ("robust_loss=3", "robust_loss expects true or false, got 3"),
+        ("cnn_channels=16", "cnn_channels expects a JSON list"),
+        ("no_such_field=1", "no_such_field is not a field of the model config"),
+    ],
+)
+def test_set_names_the_field_and_the_type_it_expects(item, expected, tmp_path, capsys):
+    assert main(["train", "--out", str(tmp_path / "run"), "--set", item]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"sparsepose-lite train: error: --set {item}: {expected}")
+    assert len(err.splitlines()) == 1 and not (tmp_path / "run").exists()

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
+from ..model.config import SparsePoseConfig
 from .config import RUN_PRESETS, RunConfig, get_run_preset, parse_curriculum
 from .loop import train
 
@@ -143,6 +144,38 @@ def _parse_value(text: str) -> Any:
         return text
 
 
+#: A model config field's annotation -> (what ``--set`` may give it, what the error calls it).
+_FIELD_TYPES = {
+    "int": ((int,), "an integer"),
+    "float": ((int, float), "a number"),
+    "bool": ((bool,), "true or false"),
+    "str": ((str,), "a string"),
+}
+
+
+def _model_field_value(item: str, key: str, value: Any) -> Any:
+    """``value`` for the model config field ``key`` if it has the field's type (an integer is
+    a number too); otherwise ``ValueError`` naming the field and the type it expects.
+
+    >>> _model_field_value("n_points=abc", "n_points", "abc")
+    Traceback (most recent call last):
+    ...
+    ValueError: --set n_points=abc: n_points expects an integer, got 'abc'
+    """
+    annotation = {f.name: str(f.type) for f in fields(SparsePoseConfig)}.get(key)
+    if annotation is None:
+        raise ValueError(
+            f"--set {item}: {key} is not a field of the model config "
+            "(the fields are those of sparsepose_lite.model.SparsePoseConfig)"
+        )
+    accepted, name = _FIELD_TYPES.get(annotation, ((object,), ""))
+    if annotation.startswith("tuple"):
+        accepted, name = (list,), "a JSON list, e.g. [32,64]"
+    if not isinstance(value, accepted) or (isinstance(value, bool) and bool not in accepted):
+        raise ValueError(f"--set {item}: {key} expects {name}, got {value!r}")
+    return value  # a field of several types (e.g. str | None) is checked by the config itself
+
+
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     over: dict[str, Any] = {}
     if args.data:
@@ -198,7 +231,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                     f"--set {item}: the input side is one setting, --image-size {v.strip()} "
                     "(it sizes both the crops and the model)"
                 )
-            mo[k.strip()] = _parse_value(v)
+            mo[k.strip()] = _model_field_value(item, k.strip(), _parse_value(v))
     preset = get_run_preset(args.preset)
     if mo:  # on top of the preset's own switches
         over["model_overrides"] = {**preset.model_overrides, **mo}

@@ -165,6 +165,16 @@ class Run:
     train_seconds: float = 0.0
 
 
+def _check_views(cfg: RunConfig, max_views: int) -> None:
+    """``ValueError`` if the run would show the model more views than it takes."""
+    most = max(cfg.views[1], *cfg.eval_views)
+    if most > max_views:
+        raise ValueError(
+            f"--views {cfg.views[0]}-{cfg.views[1]} (held-out C {list(cfg.eval_views)}): this "
+            f"model takes at most {max_views} views; ask for fewer, or --set max_views={most}"
+        )
+
+
 def prepare_run(cfg: RunConfig, out_dir: str | Path, device: str, resume: bool) -> Run:
     """Set up a run as :func:`~sparsepose_lite.train.train` documents its arguments: a new run
     folder (refused if it already holds a run) or the resumed state of ``out_dir``. Training
@@ -176,6 +186,7 @@ def prepare_run(cfg: RunConfig, out_dir: str | Path, device: str, resume: bool) 
     dev = init_device(device, procs)
     out = Path(out_dir)
     model = build_model(cfg, resume).to(dev)
+    _check_views(cfg, model.cfg.max_views)
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=cfg.lr)
     sched = torch.optim.lr_scheduler.StepLR(
