@@ -328,11 +328,16 @@ def generate(
     """
     from tqdm import tqdm
 
+    from .._checks import check_image_side  # torch: not for every start of the CLI
+
     world = sequence_writer._world()
     cats = _split_categories(world, split, categories)
-    _check_positive(
-        sequences_per_category=sequences_per_category, frames=frames, image_size=image_size
-    )
+    _check_positive(sequences_per_category=sequences_per_category, frames=frames)
+    check_image_side(image_size, f"--image-size {image_size}")
+    if workers < 0:
+        raise ValueError(
+            f"--workers must be 0 or more (0 and 1: no worker processes), got {workers}"
+        )
     backgrounds = tuple(getattr(world, "BACKGROUNDS", (background,)))
     if background not in backgrounds:
         raise ValueError(f"--background must be one of {backgrounds}, got {background!r}")

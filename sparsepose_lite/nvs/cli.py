@@ -74,6 +74,12 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--device: only cpu is supported, got {args.device!r}")
     if args.steps < 1:
         raise ValueError(f"--steps must be at least 1, got {args.steps}")
+    if not args.pose_lr >= 0:  # NaN too
+        raise ValueError(f"--pose-lr must be 0 (no pose refinement) or more, got {args.pose_lr}")
+    if args.seconds is not None and not args.seconds > 0:
+        raise ValueError(
+            f"--seconds must be more than 0 (or left out: no limit), got {args.seconds}"
+        )
     writable_folder(args.out)
     apply_run_options(args, plotting=True)
     from .fit import FitSettings

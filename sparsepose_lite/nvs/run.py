@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from .._checks import check_image_side
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
 
@@ -205,11 +206,9 @@ def novel_views(
     root, out = Path(data), Path(out)
     if sequences < 1:
         raise ValueError(f"--sequences must be at least 1, got {sequences}")
-    if image_size < 16 or heldout < 1:
-        raise ValueError(
-            f"--image-size must be at least 16 and --heldout at least 1, got {image_size} "
-            f"and {heldout}"
-        )
+    check_image_side(image_size, f"--image-size {image_size}")
+    if heldout < 1:
+        raise ValueError(f"--heldout must be at least 1, got {heldout}")
     settings = settings or FitSettings()
     registry = [m for m in methods if m != GROUND_TRUTH]
     for m in registry:

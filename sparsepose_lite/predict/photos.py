@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
+from .._checks import check_image_side
+
 __all__ = [
     "IMAGE_SUFFIXES",
     "MAX_PHOTOS",
@@ -195,8 +197,7 @@ def read_photo(path: str | os.PathLike, max_side: int = MAX_SIDE) -> Photo:
         raise FileNotFoundError(f"{path}: no such file")
     im = _open(path, "image")
     W, H = im.size
-    if W < 2 or H < 2:
-        raise ValueError(f"{path}: {W}x{H} pixels is too small to be a photo")
+    check_image_side(min(W, H), f"{path}: {W}x{H} pixels")
     exif = _exif_tags(im)
     factor = downscale_factor((H, W), max_side)
     pixels = np.array(_reduce(im.convert("RGB"), factor))

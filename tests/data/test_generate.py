@@ -374,3 +374,23 @@ def test_ctrl_c_ends_the_run_at_once_every_time_and_a_rerun_completes_it(tmp_pat
     assert summary["sequences"] == 20 and not list(out.glob("*/.tmp-*"))
     gen.generate(tmp_path / "ref", workers=2, progress=False, **job)
     assert tree_digest(out) == tree_digest(tmp_path / "ref")
+
+
+@pytest.mark.parametrize(
+    "option, expected",
+    [
+        (
+            ["--image-size", "7"],
+            "--image-size 7: below the smallest image side the model takes, 16",
+        ),
+        (["--workers", "-3"], "--workers must be 0 or more"),
+    ],
+)
+def test_cli_generate_refuses_a_useless_size_or_worker_count(
+    fake, tmp_path, capsys, option, expected
+):
+    argv = ["generate", "--out", str(tmp_path / "root"), "--split", "test", "--frames", "2"]
+    rc = cli.main([*argv, "--sequences-per-category", "1", "--quiet", *option])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith(f"sparsepose-lite generate: error: {expected}"), err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "root").exists()

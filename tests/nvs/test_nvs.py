@@ -208,3 +208,21 @@ def test_reproduce_full_runs_novel_views_and_quick_does_not(tmp_path):
     records = run_novel_views(plan, tmp_path, progress=False)
     assert [r["method"] for r in records] == ["gt", "identity"]  # random never looks
     assert (tmp_path / "nvs" / "nvs.csv").is_file()
+
+
+@pytest.mark.parametrize(
+    "option, expected",
+    [
+        (["--pose-lr", "-1"], "--pose-lr must be 0 (no pose refinement) or more, got -1.0"),
+        (["--pose-lr", "nan"], "--pose-lr must be 0"),
+        (["--seconds", "0"], "--seconds must be more than 0"),
+        (["--image-size", "8"], "--image-size 8: below the smallest image side"),
+        (["--heldout", "0"], "--heldout must be at least 1, got 0"),
+    ],
+)
+def test_cli_refuses_nonsensical_numbers_in_one_line(tmp_path, capsys, option, expected):
+    (tmp_path / "root").mkdir()
+    rc = _cli("--data", tmp_path / "root", "--out", tmp_path / "nvs", "--quiet", *option)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith(f"sparsepose-lite nvs: error: {expected}"), err
+    assert len(err.splitlines()) == 1

@@ -93,6 +93,11 @@ def two_photos(folder):
     write_photo(folder / "c.png", seed=1)
 
 
+def tiny_photos(folder):
+    write_photo(folder / "a.png", size=(2, 2))
+    write_photo(folder / "c.png", size=(2, 2), seed=1)
+
+
 def no_images(folder):
     folder.mkdir(parents=True)
     (folder / "notes.txt").write_text("no photos")
@@ -105,6 +110,11 @@ def no_images(folder):
         (too_few, ["--fov", "50"], "got 1 photo; poses need at least 2"),
         (too_many, ["--fov", "50"], "got 17 photos; give at most 16"),
         (no_images, ["--fov", "50"], "no images in this folder"),
+        (
+            tiny_photos,
+            ["--fov", "50"],
+            "a.png: 2x2 pixels: below the smallest image side the model takes, 16 pixels",
+        ),  # fmt: skip
         (two_photos, ["--fov", "50", "--method", "nope"], "unknown method 'nope'"),
         (two_photos, ["--fov", "0"], "--fov: expected degrees between 0 and 180"),
         (

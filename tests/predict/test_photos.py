@@ -104,3 +104,12 @@ def test_masks_are_their_alpha_or_gray_level_at_the_photos_grid(tmp_path):
         find_mask(tmp_path / "other", photo)
     with pytest.raises(FileNotFoundError, match="--masks .*: no such folder"):
         find_mask(tmp_path / "missing", photo)
+
+
+@pytest.mark.parametrize("size", [(2, 2), (15, 64)])
+def test_photos_below_the_models_smallest_side_are_refused_naming_it(tmp_path, size):
+    path = write_photo(tmp_path / "tiny.png", size=size)
+    with pytest.raises(ValueError, match=rf"tiny.png: {size[1]}x{size[0]} pixels: below the "
+                       "smallest image side the model takes, 16 pixels"):  # fmt: skip
+        read_photo(path)
+    read_photo(write_photo(tmp_path / "least.png", size=(16, 16)))
