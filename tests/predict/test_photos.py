@@ -42,12 +42,12 @@ def test_listing_refuses_what_the_exports_cannot_name(tmp_path):
 
 @pytest.mark.parametrize("mode", ["L", "RGBA", "P", "RGB"])
 def test_every_mode_reads_as_rgb_uint8(tmp_path, mode):
-    path = write_photo(tmp_path / "p.png", size=(10, 12), mode=mode)
+    path = write_photo(tmp_path / "p.png", size=(20, 24), mode=mode)
     photo = read_photo(path)
     with Image.open(path) as im:
         expected = np.asarray(im.convert("RGB"))
-    assert photo.pixels.dtype == np.uint8 and photo.pixels.shape == (10, 12, 3)
-    assert np.array_equal(photo.pixels, expected) and photo.size == (10, 12)
+    assert photo.pixels.dtype == np.uint8 and photo.pixels.shape == (20, 24, 3)
+    assert np.array_equal(photo.pixels, expected) and photo.size == (20, 24)
     if mode == "L":  # gray repeated
         assert np.array_equal(photo.pixels[..., 0], photo.pixels[..., 2])
 
@@ -65,13 +65,13 @@ def test_a_corrupt_or_truncated_file_is_named(tmp_path):
 
 
 def test_large_photos_are_block_averaged_and_their_K_follows_exactly(tmp_path):
-    H, W, f = 9, 14, 4  # max side 4 -> factor 4; the last 2 columns and 1 row are dropped
-    rgb = np.arange(H * W * 3, dtype=np.uint8).reshape(H, W, 3)
+    H, W, f = 33, 50, 4  # max side 16 -> factor 4; the last 2 columns and 1 row are dropped
+    rgb = (np.arange(H * W * 3) % 251).astype(np.uint8).reshape(H, W, 3)
     path = tmp_path / "big.png"
     Image.fromarray(rgb).save(path)
-    photo = read_photo(path, max_side=4)
-    assert downscale_factor((H, W), 4) == f and photo.factor == f
-    assert photo.pixels.shape == (2, 3, 3) and photo.kept_box == (0.0, 0.0, 12.0, 8.0)
+    photo = read_photo(path, max_side=16)
+    assert downscale_factor((H, W), 16) == f and photo.factor == f
+    assert photo.pixels.shape == (8, 12, 3) and photo.kept_box == (0.0, 0.0, 48.0, 32.0)
     block = rgb[4:8, 8:12].astype(np.float64).mean((0, 1))  # output pixel (1, 2)
     assert np.abs(photo.pixels[1, 2] - block).max() <= 0.5
     # a point seen at pixel u of the photo as stored is at (u + 0.5) / f - 0.5 downscaled
@@ -84,20 +84,20 @@ def test_large_photos_are_block_averaged_and_their_K_follows_exactly(tmp_path):
 
 
 def test_masks_are_their_alpha_or_gray_level_at_the_photos_grid(tmp_path):
-    photo = read_photo(write_photo(tmp_path / "p.png", size=(8, 8)))
-    gray = np.zeros((8, 8), np.uint8)
+    photo = read_photo(write_photo(tmp_path / "p.png", size=(16, 16)))
+    gray = np.zeros((16, 16), np.uint8)
     gray[2:5, 3:6] = 255
     (tmp_path / "m").mkdir()
     Image.fromarray(gray).save(tmp_path / "m" / "p.png")
     m = read_mask(find_mask(tmp_path / "m", photo), photo)
-    assert m.dtype == np.float32 and m.shape == (8, 8) and m.sum() == 9.0
-    rgba = np.zeros((8, 8, 4), np.uint8)
+    assert m.dtype == np.float32 and m.shape == (16, 16) and m.sum() == 9.0
+    rgba = np.zeros((16, 16, 4), np.uint8)
     rgba[..., :3] = 255  # white everywhere, but opaque only on the object
     rgba[1:3, 1:3, 3] = 255
     Image.fromarray(rgba, "RGBA").save(tmp_path / "m" / "p.png")
     assert read_mask(tmp_path / "m" / "p.png", photo).sum() == 4.0
-    Image.fromarray(np.zeros((8, 9), np.uint8)).save(tmp_path / "m" / "p.png")
-    with pytest.raises(ValueError, match="the mask is 9x8 pixels, its photo p.png 8x8"):
+    Image.fromarray(np.zeros((16, 17), np.uint8)).save(tmp_path / "m" / "p.png")
+    with pytest.raises(ValueError, match="the mask is 17x16 pixels, its photo p.png 16x16"):
         read_mask(tmp_path / "m" / "p.png", photo)
     (tmp_path / "other").mkdir()
     with pytest.raises(FileNotFoundError, match="no mask for p.png"):
