@@ -50,6 +50,19 @@ def resolve_checkpoint(methods: Sequence[str], checkpoint: str | os.PathLike | N
     return {"path": str(path), "sha256": sha256_file(path), "shipped": shipped}
 
 
+def _check_views_fit(path: str, views: Sequence[int]) -> None:
+    """``ValueError`` if a C of ``views`` is more than the checkpoint's model takes."""
+    from .._checks import load_torch_file
+
+    config = load_torch_file(path, what="sparsepose-lite checkpoint").get("config", {})
+    most = config.get("max_views")
+    if most is not None and max(views) > most:
+        raise ValueError(
+            f"--views: C={max(views)} is more than the model of {path} takes "
+            f"(max_views {most}); ask for at most {most} views"
+        )
+
+
 def root_categories(root: Path, categories: Sequence[str] | None) -> list[str]:
     """``categories`` (default: all of the root's), each checked to be in the root."""
     from ..data import co3d
@@ -218,6 +231,8 @@ def evaluate(
     for m in methods:
         method_info(m)  # unknown names fail before any work
     ckpt = resolve_checkpoint(methods, checkpoint)
+    if ckpt:
+        _check_views_fit(ckpt["path"], views)
     ckpt_sha = ckpt["sha256"] if ckpt else None
     cats = root_categories(root, categories)
 

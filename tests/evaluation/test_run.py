@@ -272,3 +272,15 @@ def test_parse_views_and_methods():
         "random",
         "colmap",
     ]
+
+
+def test_more_views_than_the_model_takes_are_refused_naming_its_limit(root, tmp_path, capsys):
+    out = tmp_path / "eval"
+    rc = cli.main(
+        ["evaluate", "--data", str(root), "--methods", "sparsepose", "--views", "20"]
+        + ["--sequences", "1", "--out", str(out), "--quiet"]
+    )
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert err.startswith("sparsepose-lite evaluate: error: --views: C=20 is more than")
+    assert "(max_views 16); ask for at most 16 views" in err and not out.exists()
