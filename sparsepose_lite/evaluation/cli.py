@@ -88,7 +88,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--methods",
         nargs="+",
         default=default_methods("evaluate"),
-        help=f"comma- or space-separated, of: {methods_help()}",
+        help=f"comma- or space-separated, of: {methods_help()} "
+        f"(default: {' '.join(default_methods('evaluate'))})",
     )
     parser.add_argument(
         "--checkpoint",
@@ -96,17 +97,26 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         help="weights of the learned methods (default: the shipped checkpoint)",
     )
     parser.add_argument(
-        "--views", default="3-9", help="numbers of views C: a range 3-9 or a list 3,5,9"
+        "--views",
+        default="3-9",
+        help="numbers of views C: a range 3-9 or a list 3,5,9 (default: %(default)s)",
     )
     parser.add_argument(
-        "--sequences", type=int, default=10, metavar="N", help="sequences per category"
+        "--sequences",
+        type=int,
+        default=10,
+        metavar="N",
+        help="sequences per category (default: %(default)s)",
     )
     parser.add_argument("--out", required=True, help="output folder; an existing one is resumed")
     parser.add_argument(
         "--categories", nargs="+", default=None, help="a subset of the root's categories"
     )
     parser.add_argument(
-        "--seed", type=int, default=0, help="evaluation seed (views, order, methods)"
+        "--seed",
+        type=int,
+        default=0,
+        help="evaluation seed (views, order, methods; default: %(default)s)",
     )
     add_force_option(parser)
     add_run_options(parser)

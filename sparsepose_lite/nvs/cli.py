@@ -23,7 +23,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--checkpoint", default=None, help="weights of the learned methods (default: shipped)"
     )
-    parser.add_argument("--views", default="3,9", help="numbers of input views C: 3,9 or 3-9")
+    parser.add_argument(
+        "--views", default="3,9", help="numbers of input views C: 3,9 or 3-9 (default: %(default)s)"
+    )
     parser.add_argument("--out", required=True, help="output folder; an existing one is resumed")
     parser.add_argument(
         "--methods",
@@ -37,22 +39,38 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=3,
         metavar="N",
-        help="sequences in all (categories in turn)",
+        help="sequences in all (categories in turn; default: %(default)s)",
     )
     parser.add_argument(
         "--categories", nargs="+", default=None, help="a subset of the root's categories"
     )
-    parser.add_argument("--steps", type=int, default=400, help="optimisation steps per fit")
+    parser.add_argument(
+        "--steps", type=int, default=400, help="optimisation steps per fit (default: %(default)s)"
+    )
     parser.add_argument(
         "--seconds", type=float, default=None, help="time budget per fit (default: none)"
     )
-    parser.add_argument("--image-size", type=int, default=64, help="side of the crops (pixels)")
-    parser.add_argument("--heldout", type=int, default=4, help="held-out frames per sequence")
     parser.add_argument(
-        "--pose-lr", type=float, default=1e-3, help="pose refinement's learning rate (0: off)"
+        "--image-size",
+        type=int,
+        default=64,
+        help="side of the crops in pixels (default: %(default)s)",
     )
-    parser.add_argument("--device", default="cpu", help="torch device (only cpu is supported)")
-    parser.add_argument("--seed", type=int, default=0, help="evaluation seed (views, order)")
+    parser.add_argument(
+        "--heldout", type=int, default=4, help="held-out frames per sequence (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--pose-lr",
+        type=float,
+        default=1e-3,
+        help="pose refinement's learning rate (0: off; default: %(default)s)",
+    )
+    parser.add_argument(
+        "--device", default="cpu", help="torch device (only cpu is supported; default: %(default)s)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="evaluation seed (views, order; default: %(default)s)"
+    )
     add_force_option(parser)
     add_run_options(parser)
 
@@ -64,6 +82,12 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--device: only cpu is supported, got {args.device!r}")
     if args.steps < 1:
         raise ValueError(f"--steps must be at least 1, got {args.steps}")
+    if not args.pose_lr >= 0:  # NaN too
+        raise ValueError(f"--pose-lr must be 0 (no pose refinement) or more, got {args.pose_lr}")
+    if args.seconds is not None and not args.seconds > 0:
+        raise ValueError(
+            f"--seconds must be more than 0 (or left out: no limit), got {args.seconds}"
+        )
     from .run import CONFIG, novel_views
 
     output_folder(args.out, made_by=CONFIG, force=args.force)  # CONFIG: written first

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
+from .._checks import check_image_side
 from ..data.encodings import rgb_uint8
 
 __all__ = [
@@ -198,8 +199,7 @@ def read_photo(path: str | os.PathLike, max_side: int = MAX_SIDE) -> Photo:
         raise FileNotFoundError(f"{path}: no such file")
     im = _open(path, "image")
     W, H = im.size
-    if W < 2 or H < 2:
-        raise ValueError(f"{path}: {W}x{H} pixels is too small to be a photo")
+    check_image_side(min(W, H), f"{path}: {W}x{H} pixels")
     exif = _exif_tags(im)
     factor = downscale_factor((H, W), max_side)
     pixels = np.array(_reduce(Image.fromarray(rgb_uint8(im)), factor))

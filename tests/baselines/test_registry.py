@@ -10,12 +10,13 @@ from sparsepose_lite.baselines import base, registry
 from sparsepose_lite.baselines.registry import MethodInfo, method_spec, registered_methods
 from sparsepose_lite.evaluation import cli as evaluate_cli
 from sparsepose_lite.figures import curves
-from sparsepose_lite.model import SparsePose
+from sparsepose_lite.model import PipelineConfig, PosePipeline
 from sparsepose_lite.model.inference import save_model
 from sparsepose_lite.nvs import cli as nvs_cli
 from sparsepose_lite.predict import cli as predict_cli
 from sparsepose_lite.reproduce import cli as reproduce_cli
 from sparsepose_lite.reproduce.plan import default_methods
+from sparsepose_lite.search import SearchConfig
 
 from ..model.conftest import tiny_config
 
@@ -29,7 +30,7 @@ def _help(configure, option: str) -> str:
 
 def test_every_method_builds_or_names_its_missing_module(tmp_path):
     torch.manual_seed(0)
-    save_model(SparsePose(tiny_config(search={})), tmp_path / "m.pt")
+    save_model(PosePipeline.build(PipelineConfig(tiny_config(), SearchConfig())), tmp_path / "m.pt")
     for name in registered_methods():
         info = method_spec(name)
         try:
@@ -79,7 +80,7 @@ def test_a_registered_method_reaches_every_caller(scratch_registry):
             raise NotImplementedError
 
     methods_help, _ = _help(evaluate_cli.configure_parser, "--methods")
-    assert methods_help.endswith(", mine-test (A test method.)")
+    assert ", mine-test (A test method.) (default: " in methods_help
     assert default_methods()[-1] == "mine-test"
     assert "mine-test" not in default_methods(learned=False)
     assert registry.default_methods("nvs")[-3:] == ["mine-test", "opencv", "colmap"]

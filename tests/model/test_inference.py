@@ -302,3 +302,13 @@ def test_16_bit_image_files_and_pil_images_are_scaled_to_0_1(model, spy, tmp_pat
     torch.testing.assert_close(spy["images"][0, 0], expected, rtol=0, atol=1e-6)
     predict_poses(model, [Image.open(tmp_path / "deep.png"), tmp_path / "rgb.png"], _K(2))
     torch.testing.assert_close(spy["images"][0, 0], expected, rtol=0, atol=1e-6)
+
+
+def test_saved_model_has_the_mode_of_a_plain_open(model, tmp_path):
+    old = os.umask(0o022)
+    try:
+        save_model(model, tmp_path / "model.pt")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "model.pt").stat().st_mode & 0o777 == 0o644
+    assert os.listdir(tmp_path) == ["model.pt"]
