@@ -91,3 +91,29 @@ def test_search_ablations_variants_each_change_one_step_of_the_shipped_stage(tmp
     save_model(PosePipeline.build(PipelineConfig(cfg.model)), tmp_path / "plain.pt")
     with pytest.raises(SystemExit, match="no search stage"):
         ns["main"]([str(tmp_path / "plain.pt"), "--sequences", "1", "--views", "3"])
+
+
+def test_the_correspondence_probe_maps_a_view_onto_itself_and_finds_exact_matches():
+    crop_views = driver("correspondence_probe", "crop_views")
+    correspondences = driver("correspondence_probe", "correspondences")
+    nn_error = driver("correspondence_probe", "nearest_neighbour_error")
+    make_sequence = driver("correspondence_probe", "make_sequence")
+    v = crop_views(make_sequence("robot", 3), [0, 4], 32)
+    gen = torch.Generator().manual_seed(0)
+    ia, uv, on_object = correspondences(v, 0, 0, 10_000, gen)
+    assert ia.numel() > 0.9 * 32 * 32 and 0 < int(on_object.sum()) < ia.numel()
+    pixels = torch.stack([ia % 32, ia // 32], 1).float()
+    torch.testing.assert_close(uv, pixels, atol=1e-3, rtol=0)  # every pixel onto itself
+    feats = torch.randn(8, 32, 32, generator=gen)
+    assert float(nn_error(feats, feats, ia, uv).max()) < 1e-3  # identical maps: exact matches
+    ia, uv, _ = correspondences(v, 0, 1, 10_000, gen)  # another view: fewer, moved pixels
+    assert 0 < ia.numel() < 32 * 32
+    assert float((uv - torch.stack([ia % 32, ia // 32], 1).float()).norm(dim=1).median()) > 0.5
+
+
+@pytest.mark.slow
+def test_the_correspondence_probe_prints_its_table(capsys):
+    driver("correspondence_probe")(["--sequences", "1", "--size", "32", "--most", "50"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("NN within 2 px") and len(lines) == 8
+    assert [line.split()[0] for line in lines[2:]] == ["shipped"] * 2 + ["random"] * 2 + ["rgb"] * 2
