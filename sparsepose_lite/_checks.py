@@ -57,11 +57,16 @@ def check_shape(x: torch.Tensor, name: str, trailing: tuple[int, ...], min_dims:
         raise ValueError(f"{name}: expected shape {exp}, got {shape}")
 
 
+class NonFiniteValues(ValueError):
+    """What :func:`check_finite` raises (a learned method tells by it the NaN of its own
+    weights, its inputs checked before, from other bad input)."""
+
+
 def check_finite(x: torch.Tensor, name: str) -> None:
-    """Raise ``ValueError`` if ``x`` holds NaN or infinity."""
+    """Raise :class:`NonFiniteValues` (a ``ValueError``) if ``x`` holds NaN or infinity."""
     if not torch.isfinite(x).all():
         bad = int((~torch.isfinite(x)).sum())
-        raise ValueError(f"{name}: contains {bad} non-finite value(s) (NaN or inf)")
+        raise NonFiniteValues(f"{name}: contains {bad} non-finite value(s) (NaN or inf)")
 
 
 #: The smallest image side the model takes: its CNN encoder's four stride-2 stages leave one

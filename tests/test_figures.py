@@ -19,7 +19,7 @@ from .generated import tiny_root  # noqa: E402
 
 
 def _row(method, views, category, value, seconds):
-    r = {"method": method, "views": views, "category": category, "sequences": 1}
+    r = {"method": method, "views": views, "category": category, "sequences": 1, "failed": 0}
     r.update({k: value for k in METRICS})
     r.update(registered=1.0, seconds_per_sequence=seconds)
     return r

@@ -28,6 +28,7 @@ _LAZY = {
     "method_spec": "registry",
     "registered_methods": "registry",
     "MethodUnavailable": "base",
+    "NonFinitePoses": "base",
     "PoseMethod": "base",
     "PoseProblem": "base",
     "PoseResult": "base",

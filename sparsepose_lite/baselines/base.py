@@ -59,6 +59,7 @@ __all__ = [
     "method_info",
     "available_methods",
     "MethodUnavailable",
+    "NonFinitePoses",
     "OPTIONAL_LIBRARIES",
     "usable_methods",
 ]
@@ -213,6 +214,15 @@ def register_method(
 
 class MethodUnavailable(ValueError):
     """A known method whose module, or a library it needs, is not installed."""
+
+
+class NonFinitePoses(ValueError):
+    """A method whose poses hold NaN or inf where it placed every camera (a learned method's
+    broken weights): the evaluation records the sequence as failed (``failed``: :attr:`reason`),
+    ``predict`` refuses it."""
+
+    #: What a record of such a sequence says it failed of.
+    reason = "non-finite poses"
 
 
 def _factory(info: MethodInfo) -> Callable[..., PoseMethod]:

@@ -20,10 +20,42 @@ True
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import torch
 
+from .._checks import NonFiniteValues
 from ..model.inference import load_model, predict_poses
-from .base import PoseMethod, PoseProblem, PoseResult
+from .base import NonFinitePoses, PoseMethod, PoseProblem, PoseResult
+
+
+def _non_finite(name: str, checkpoint: str) -> NonFinitePoses:
+    return NonFinitePoses(
+        f"{name}: {NonFinitePoses.reason} (NaN or inf) from the checkpoint {checkpoint}: "
+        "its weights are broken; give another --checkpoint"
+    )
+
+
+def finite_result(
+    method: PoseMethod, run: Callable[[], dict[str, Any]], info: dict[str, Any] | None = None
+) -> PoseResult:
+    """The poses ``R (C, 3, 3)``, ``t (C, 3)`` that ``run()`` returns (of a learned method
+    with its ``checkpoint``), every camera placed, and ``info``.
+
+    Raises:
+        NonFinitePoses: a NaN or inf in ``R`` or ``t``, or in the model on the way to them
+            (its inputs are checked before it runs: the weights of the checkpoint are broken;
+            a learned method places every camera or none).
+    """
+    try:
+        out = run()
+    except NonFiniteValues as err:
+        raise _non_finite(method.name, method.checkpoint) from err
+    R, t = out["R"], out["t"]
+    if not (torch.isfinite(R).all() and torch.isfinite(t).all()):
+        raise _non_finite(method.name, method.checkpoint)
+    return PoseResult(R, t, torch.ones(R.shape[0], dtype=torch.bool), info=info or {})
 
 
 class _LearnedMethod(PoseMethod):
@@ -33,10 +65,14 @@ class _LearnedMethod(PoseMethod):
 
     def __init__(self, checkpoint: str, seed: int = 0) -> None:
         self.model = load_model(checkpoint)
+        self.checkpoint = checkpoint
         self.image_size = self.model.cfg.image_size
         self.seed = seed
 
     def predict(self, problem: PoseProblem) -> PoseResult:
+        return finite_result(self, lambda: self._poses(problem))
+
+    def _poses(self, problem: PoseProblem) -> dict[str, torch.Tensor]:
         out = predict_poses(
             self.model,
             problem.images,
@@ -46,10 +82,8 @@ class _LearnedMethod(PoseMethod):
             synchronise=self.synchronise,
         )
         if self.initial_only:
-            R, t = out["R_steps"][0], out["t_steps"][0]
-        else:
-            R, t = out["R"], out["t"]
-        return PoseResult(R, t, torch.ones(problem.images.shape[0], dtype=torch.bool))
+            return {"R": out["R_steps"][0], "t": out["t_steps"][0]}
+        return out
 
 
 class SparsePoseMethod(_LearnedMethod):
@@ -81,15 +115,18 @@ class _SearchMethod(PoseMethod):
                 f"{checkpoint}: this checkpoint has no search stage (train one: "
                 "sparsepose-lite train --stage view-head --init-from CHECKPOINT --out RUN)"
             )
+        self.checkpoint = checkpoint
         self.image_size = self.model.search.cfg.image_size
         self.seed = seed
         self._search_poses = search_poses
 
     def predict(self, problem: PoseProblem) -> PoseResult:
-        out = self._search_poses(
-            self.model, problem.images, problem.K, refine=self.refine, seed=problem.seed
+        return finite_result(
+            self,
+            lambda: self._search_poses(
+                self.model, problem.images, problem.K, refine=self.refine, seed=problem.seed
+            ),
         )
-        return PoseResult(out["R"], out["t"], torch.ones(problem.num_views, dtype=torch.bool))
 
 
 class GroundSearch(_SearchMethod):

@@ -21,8 +21,10 @@ The protocol (``docs/conventions.md``, "Metrics"):
   ``sparsepose-search``) use ``--checkpoint``, by default the shipped checkpoint; the reports
   name the one used (the search methods need a checkpoint with a search stage).
 * Metrics: :func:`sparsepose_lite.metrics.camera_metrics` against the ground truth;
-  unregistered cameras count as wrong. A method that raises on one sequence scores it as
-  all-unregistered (the error is recorded and printed) so one failure never ends a long run.
+  unregistered cameras count as wrong. A method that fails on one sequence -- raises, or gives
+  non-finite poses (a learned method's broken weights) -- scores it as all-unregistered, the
+  reason recorded, so one failure never ends a long run; the reports count the failed
+  sequences (a method that failed on all of them shows ``failed``) and the run warns of them.
 
 Outputs in ``--out``:
 

@@ -6,8 +6,10 @@ A record holds what was scored and how: the method, C, the category and sequence
 ``info``, and the poses -- the prediction ``R``, ``t`` and the ground truth ``R_gt``, ``t_gt``,
 each in the order of ``frame_numbers``, OpenCV world-to-camera (``docs/conventions.md``,
 "Cameras"), rounded to 6 decimals, with ``cameras_registered``. A learned method's record also
-names its checkpoint (``checkpoint``: the file's SHA-256); a method that raised holds the
-``error``. So figures and readers never need to run a method again, nor read the data root.
+names its checkpoint (``checkpoint``: the file's SHA-256). A sequence the method failed on
+holds why (``failed``: ``"non-finite poses"``, or the error of a method that raised, also
+in ``error``) and is scored as all cameras unregistered. So figures and readers never need
+to run a method again, nor read the data root.
 
 The file is read with :func:`sparsepose_lite.files.read_jsonl` (a torn last line from an
 interrupted run is dropped, and the file repaired) and grows by
@@ -42,6 +44,16 @@ def rounded(x, decimals: int = POSE_DECIMALS) -> list:
 def record_key(record: dict[str, Any]) -> tuple[str, int, str, str]:
     """``(method, C, category, sequence)``: what a record scored (a rerun replaces it)."""
     return record["method"], int(record["views"]), record["category"], record["sequence"]
+
+
+def failure(record: dict[str, Any]) -> str | None:
+    """Why the method failed on the record's sequence (``None``: it did not); a record of an
+    older version names only its ``error``.
+
+    >>> failure({"failed": "non-finite poses"}), failure({"error": "ValueError: x"}), failure({})
+    ('non-finite poses', 'ValueError: x', None)
+    """
+    return record.get("failed") or record.get("error")
 
 
 def scored_record(head: dict[str, Any], R, t, registered, sample: dict[str, Any]) -> dict:

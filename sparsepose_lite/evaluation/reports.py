@@ -15,6 +15,7 @@ CSV_COLUMNS = (
     "views",
     "category",
     "sequences",
+    "failed",
     *METRIC_KEYS,
     "registered",
     "seconds_per_sequence",
@@ -28,10 +29,13 @@ def summarise(
 
     Returns:
         ``(results, rows)``: ``results[method][str(C)]`` holds ``mean``, ``categories``,
-        ``sequences`` and ``errors`` (records of a method that raised); ``rows`` are the rows
-        of ``metrics.csv`` (:data:`CSV_COLUMNS`).
+        ``sequences``, ``failed`` (sequences the method failed on, :func:`~.records.failure`:
+        scored as all cameras unregistered) and ``errors`` (of those, the ones it raised on);
+        ``rows`` are the rows of ``metrics.csv`` (:data:`CSV_COLUMNS`), ``failed`` counted per
+        category.
     """
     from ..metrics import aggregate_metrics
+    from .records import failure
 
     keys = (*METRIC_KEYS, "registered", "seconds")
     results: dict[str, Any] = {}
@@ -47,6 +51,7 @@ def summarise(
                 "mean": agg["mean"],
                 "categories": agg["categories"],
                 "sequences": agg["sequences"],
+                "failed": sum(failure(r) is not None for r in recs),
                 "errors": sum("error" in r for r in recs),
             }
             for cat, m in agg["per_category"].items():
@@ -56,6 +61,7 @@ def summarise(
                         "views": C,
                         "category": cat,
                         "sequences": m["sequences"],
+                        "failed": sum(failure(r) is not None for r in recs if r["category"] == cat),
                         **{k: m[k] for k in METRIC_KEYS},
                         "registered": m["registered"],
                         "seconds_per_sequence": m["seconds"],
@@ -102,10 +108,34 @@ def data_line(summary: dict[str, Any]) -> str:
     return line
 
 
+def _failed(entry: dict[str, Any]) -> int:
+    """The sequences of a ``results[method][C]`` entry the method failed on (a summary of an
+    older version counts only its ``errors``)."""
+    return int(entry.get("failed", entry.get("errors", 0)))
+
+
+def _cell(entry: dict[str, Any], key: str) -> str:
+    """A metric of a ``results[method][C]`` entry in percent, marked where the method failed
+    on some of its sequences, and ``failed`` where it failed on all of them.
+
+    >>> _cell({"mean": {"rra@15": 0.5}, "sequences": 4, "failed": 1}, "rra@15")
+    '50.0 (1 failed)'
+    >>> _cell({"mean": {"rra@15": 0.0}, "sequences": 4, "failed": 4}, "rra@15")
+    'failed'
+    """
+    failed = _failed(entry)
+    if failed and failed == entry["sequences"]:
+        return "failed"
+    text = f"{100 * entry['mean'][key]:.1f}"
+    return f"{text} ({failed} failed)" if failed else text
+
+
 def markdown_tables(summary: dict[str, Any]) -> str:
     """RRA@15 by method and C, then every metric, as markdown (fractions shown as percent).
 
-    The third line is :func:`data_line`; the tables follow.
+    The third line is :func:`data_line`; the tables follow. A method's sequences that failed
+    (:func:`summarise`'s ``failed``) are counted beside its numbers, and a (method, C) that
+    failed on every sequence shows ``failed``, not its all-unregistered score.
     """
     views = summary["views"]
     res = summary["results"]
@@ -121,17 +151,17 @@ def markdown_tables(summary: dict[str, Any]) -> str:
         "|---|" + "---:|" * len(views),
     ]
     for name, by_c in res.items():
-        cells = [
-            f"{100 * by_c[str(c)]['mean']['rra@15']:.1f}" if str(c) in by_c else "" for c in views
-        ]
+        cells = [_cell(by_c[str(c)], "rra@15") if str(c) in by_c else "" for c in views]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    if any(_failed(e) for by_c in res.values() for e in by_c.values()):
+        lines += ["", "A failed sequence counts as all cameras unregistered (why: records.jsonl)."]
     cols = [*METRIC_KEYS, "registered"]
     lines += [
         "",
         "## All metrics (%) and seconds per sequence",
         "",
-        "| method | C | sequences | " + " | ".join(cols) + " | s/seq |",
-        "|---|---:|---:|" + "---:|" * (len(cols) + 1),
+        "| method | C | sequences | failed | " + " | ".join(cols) + " | s/seq |",
+        "|---|---:|---:|---:|" + "---:|" * (len(cols) + 1),
     ]
     for name, by_c in res.items():
         for c in views:
@@ -139,9 +169,10 @@ def markdown_tables(summary: dict[str, Any]) -> str:
                 continue
             e = by_c[str(c)]
             m = e["mean"]
+            every = _failed(e) == e["sequences"]
             lines.append(
-                f"| {name} | {c} | {e['sequences']} | "
-                + " | ".join(f"{100 * m[k]:.1f}" for k in cols)
+                f"| {name} | {c} | {e['sequences']} | {_failed(e)} | "
+                + " | ".join("failed" if every else f"{100 * m[k]:.1f}" for k in cols)
                 + f" | {m['seconds']:.3g} |"
             )
     return "\n".join(lines) + "\n"

@@ -208,11 +208,13 @@ def run_task(
     log=print,
 ) -> dict[str, Any]:
     """Run ``method`` (registered as ``name``) on ``case``; return its record
-    (:mod:`~.records`). A method that raises scores the case as all-unregistered, the error
-    logged and recorded, so that one failure never ends a long run."""
+    (:mod:`~.records`). A method that fails scores the case as all-unregistered, the reason
+    recorded (``failed``), so that one failure never ends a long run: one that raises has its
+    error logged and recorded (``error``), one whose poses are not finite
+    (:class:`~sparsepose_lite.baselines.NonFinitePoses`) is counted by :func:`warn_failures`."""
     import torch
 
-    from ..baselines import method_info
+    from ..baselines import NonFinitePoses, method_info
 
     problem = problems.problem(case, method)
     sample = problems.sample(case)
@@ -236,16 +238,38 @@ def run_task(
             result.seconds,
         )
     except Exception as err:  # noqa: BLE001 -- one failure must not end a long run
-        log(f"evaluate: {name} failed on {problem.name}: {type(err).__name__}: {err}")
+        if isinstance(err, NonFinitePoses):
+            head["failed"] = NonFinitePoses.reason
+        else:
+            log(f"evaluate: {name} failed on {problem.name}: {type(err).__name__}: {err}")
+            head["failed"] = head["error"] = f"{type(err).__name__}: {err}"
         R, t = torch.eye(3).expand(C, 3, 3), torch.zeros(C, 3)
         reg, info = torch.zeros(C, dtype=torch.bool), {}
         seconds = time.perf_counter() - started
-        head["error"] = f"{type(err).__name__}: {err}"
     record = scored_record(head, R, t, reg, sample)
     record.update(seconds=float(seconds), info=info)
     if method_info(name).needs_checkpoint:
         record["checkpoint"] = checkpoint_sha
     return record
+
+
+def warn_failures(records: Sequence[dict], methods: Sequence[str]) -> None:
+    """One warning per method that failed on some of ``records`` (:func:`~.records.failure`):
+    how many sequences, and why."""
+    from .records import failure
+
+    for name in methods:
+        recs = [r for r in records if r["method"] == name]
+        reasons = Counter(failure(r) for r in recs if failure(r))
+        if reasons:
+            (reason, n), *others = reasons.most_common()
+            why = f"{n} {reason}" + (f"; {len(others)} other reasons" if others else "")
+            warnings.warn(
+                f"{name} failed on {sum(reasons.values())} of {len(recs)} sequences ({why}): "
+                "scored as all cameras unregistered, marked failed in metrics.md and "
+                "summary.json",
+                stacklevel=3,
+            )
 
 
 def evaluate(
@@ -320,4 +344,6 @@ def evaluate(
         "holds": describe_categories(cats),
         "checkpoint": ckpt and {**ckpt, "path": recorded_checkpoint(ckpt["path"], out)},
     }
-    return write_reports([done[k] for k in selected if k in done], out, summary)
+    records = [done[k] for k in selected if k in done]
+    warn_failures(records, methods)
+    return write_reports(records, out, summary)

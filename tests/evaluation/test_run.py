@@ -13,6 +13,7 @@ from sparsepose_lite.baselines import PoseMethod, PoseResult, base, register_met
 from sparsepose_lite.files import read_jsonl, sha256_file
 
 from ..generated import tiny_root
+from ..model.conftest import nan_model_checkpoint
 
 
 def _world_available() -> bool:
@@ -301,3 +302,27 @@ def test_more_views_than_the_model_takes_are_refused_naming_its_limit(root, tmp_
     assert rc == 2 and len(err.splitlines()) == 1, err
     assert err.startswith("sparsepose-lite evaluate: error: --views: C=20 is more than")
     assert "(max_views 16); ask for at most 16 views" in err and not out.exists()
+
+
+def test_non_finite_poses_are_reported_as_failed_not_as_zero(root, tmp_path, capsys):
+    nan_checkpoint = nan_model_checkpoint(tmp_path / "nan.pt")
+    out = tmp_path / "eval"
+    rc = cli.main(
+        ["evaluate", "--data", str(root), "--methods", "sparsepose,identity", "--views", "3"]
+        + ["--sequences", "1", "--checkpoint", str(nan_checkpoint), "--out", str(out), "--quiet"]
+    )
+    captured = capsys.readouterr()
+    warned = [line for line in captured.err.splitlines() if "warning" in line]
+    assert rc == 0 and len(warned) == 1, captured.err
+    assert warned[0].startswith("sparsepose-lite evaluate: warning: sparsepose failed on 2 of 2")
+    assert "non-finite poses" in warned[0]
+    recs = {r["method"]: r for r in read_jsonl(out / ev.RECORDS)}
+    assert recs["sparsepose"]["failed"] == "non-finite poses" and "failed" not in recs["identity"]
+    assert recs["sparsepose"]["cameras_registered"] == [False] * 3
+    rows = {r["method"]: r for r in _rows(out)}
+    assert rows["sparsepose"]["failed"] == "1" and rows["identity"]["failed"] == "0"
+    result = json.loads((out / "summary.json").read_text())["results"]
+    assert result["sparsepose"]["3"]["failed"] == 2 and result["identity"]["3"]["failed"] == 0
+    md = (out / "metrics.md").read_text()
+    assert "| sparsepose | failed |" in md and "| sparsepose | 3 | 2 | 2 | failed |" in md
+    assert "| identity | failed |" not in md and "| sparsepose | failed |" in captured.out

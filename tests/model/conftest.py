@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -39,6 +41,18 @@ def tiny_config(**changes) -> SparsePoseConfig:
     )
     base.update(changes)
     return SparsePoseConfig(**base)
+
+
+def nan_model_checkpoint(path: Path) -> Path:
+    """A checkpoint at ``path`` of a :func:`tiny_config` model whose weights are all NaN."""
+    from sparsepose_lite.model import SparsePose, save_model
+
+    model = SparsePose(tiny_config(), load_encoder_weights=False)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.fill_(float("nan"))
+    save_model(model, path)
+    return path
 
 
 def make_batch(B: int = 2, C: int = 4, size: int = 32, seed: int = 0) -> dict[str, torch.Tensor]:

@@ -12,6 +12,7 @@ from sparsepose_lite.cli import main
 from sparsepose_lite.predict import DEFAULT_METHOD
 from sparsepose_lite.predict.exports import EXPORTS
 
+from ..model.conftest import nan_model_checkpoint
 from .conftest import write_photo
 
 
@@ -205,3 +206,15 @@ def test_out_is_never_the_photo_folder_and_a_second_run_reads_only_photos(tmp_pa
         assert code == 0, err
         cams = json.loads((tmp_path / "in" / "poses" / "cameras.json").read_text())
         assert [c["file"] for c in cams["cameras"]] == ["../a.png", "../b.png"]
+
+
+def test_a_checkpoint_giving_non_finite_poses_is_refused(photo_folder, tmp_path, capsys):
+    ckpt = nan_model_checkpoint(tmp_path / "nan.pt")
+    out = tmp_path / "out"
+    rc = main(
+        ["predict", str(photo_folder), "--method", "sparsepose", "--fov", "50"]
+        + ["--checkpoint", str(ckpt), "--out", str(out)]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and err[-1].startswith("sparsepose-lite predict: error: sparsepose: non-finite")
+    assert "nan.pt: its weights are broken" in err[-1] and not (out / "cameras.json").exists()
