@@ -38,10 +38,11 @@ def _non_finite(name: str, checkpoint: str) -> NonFinitePoses:
 
 
 def finite_result(
-    method: PoseMethod, run: Callable[[], dict[str, Any]], info: dict[str, Any] | None = None
+    method: PoseMethod, run: Callable[[], dict[str, Any]], info: tuple[str, ...] = ()
 ) -> PoseResult:
     """The poses ``R (C, 3, 3)``, ``t (C, 3)`` that ``run()`` returns (of a learned method
-    with its ``checkpoint``), every camera placed, and ``info``.
+    with its ``checkpoint``), every camera placed, and the entries ``info`` of its output
+    (as lists, in the result's ``info``).
 
     Raises:
         NonFinitePoses: a NaN or inf in ``R`` or ``t``, or in the model on the way to them
@@ -55,7 +56,8 @@ def finite_result(
     R, t = out["R"], out["t"]
     if not (torch.isfinite(R).all() and torch.isfinite(t).all()):
         raise _non_finite(method.name, method.checkpoint)
-    return PoseResult(R, t, torch.ones(R.shape[0], dtype=torch.bool), info=info or {})
+    kept = {k: out[k].tolist() for k in info}
+    return PoseResult(R, t, torch.ones(R.shape[0], dtype=torch.bool), info=kept)
 
 
 class _LearnedMethod(PoseMethod):
@@ -126,6 +128,7 @@ class _SearchMethod(PoseMethod):
             lambda: self._search_poses(
                 self.model, problem.images, problem.K, refine=self.refine, seed=problem.seed
             ),
+            info=("agreement",),
         )
 
 

@@ -41,7 +41,9 @@ def search_poses(
     Returns:
         ``R (C, 3, 3)``, ``t (C, 3)`` (canonical frame of the crops' cameras; float32) and
         ``R_steps``, ``t_steps`` (``(T+1, C, ...)``: step 0 is the search), ``boxes (C, 4)``
-        (the crops, in ``frames`` pixels).
+        (the crops, in ``frames`` pixels) and the search's ``agreement (C,)``
+        (:class:`~sparsepose_lite.search.GroundYawSearch`: low where a view's ground matched
+        nothing).
     """
     if getattr(model, "search", None) is None:
         raise ValueError("this model has no search stage (train one: train --stage view-head)")
@@ -84,4 +86,5 @@ def search_poses(
         "R_steps": R_steps[:, 0].float().cpu(),
         "t_steps": t_steps[:, 0].float().cpu(),
         "boxes": crops["boxes"],
+        "agreement": found["agreement"].float().cpu(),
     }

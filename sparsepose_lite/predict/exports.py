@@ -4,7 +4,8 @@
 * ``cameras.json``: per photo its file (relative to the output folder), size, ``K``, ``R``,
   ``t`` (OpenCV world-to-camera, ``K`` in pixels of the photo as stored; ``docs/conventions.md``,
   "Cameras" and "Pixel grid"; ``R`` and ``t`` are ``null`` for a camera the method could not
-  place) and where its ``K`` came from; the method, its checkpoint, the guesses and notes.
+  place), where its ``K`` came from and, for a pose that is a guess, its ``warning``; the
+  method, its checkpoint, the guesses and notes.
 * ``cameras.txt``, ``images.txt``, ``points3D.txt``: a COLMAP text model
   (``pycolmap.Reconstruction(folder)`` reads it): one ``PINHOLE`` camera per photo, the
   placed photos under their file names (point COLMAP's image path at the photos' folder), no
@@ -84,6 +85,7 @@ def cameras_json(poses: PredictedPoses, out: Path) -> dict[str, Any]:
                 "t": c.t.tolist() if c.registered else None,
                 "registered": c.registered,
                 "intrinsics_from": c.intrinsics_from,
+                **({"warning": c.warning} if c.warning else {}),
             }
         )
     return {

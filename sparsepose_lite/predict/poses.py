@@ -26,6 +26,8 @@ class PhotoCamera:
         registered: ``False`` when the method could not place this camera (``R``, ``t`` then
             hold ``I`` and ``0`` and mean nothing).
         intrinsics_from: where ``K`` came from (``"--fov 50"``, ``"EXIF ..."``).
+        warning: why this camera's pose is a guess though placed (``""``: none), e.g. the
+            ground search matched nothing in its photo.
     """
 
     file: Path
@@ -35,6 +37,7 @@ class PhotoCamera:
     t: torch.Tensor
     registered: bool = True
     intrinsics_from: str = ""
+    warning: str = ""
 
 
 @dataclass

@@ -23,6 +23,7 @@ import numpy as np
 from .._checks import output_folder
 from ..baselines import PoseProblem, get_method, method_info
 from ..evaluation.run import resolve_checkpoint
+from ..search.joint import SET_AGREEMENT_FLOOR, VIEW_AGREEMENT_FLOOR
 from . import DEFAULT_METHOD
 from .exports import write_exports
 from .intrinsics import photo_intrinsics, read_intrinsics_file
@@ -35,6 +36,7 @@ __all__ = [
     "PredictedPoses",
     "check_out_is_not_a_photo_folder",
     "predict_folder",
+    "search_warnings",
     "THUMBNAIL_SIDE",
 ]
 
@@ -83,6 +85,43 @@ def _input_notes(photos: Sequence[Photo], max_side: int) -> list[str]:
             "pixels as stored, as COLMAP and nerfstudio read them"
         )
     return notes
+
+
+def search_warnings(info: dict, photos: Sequence[Photo]) -> tuple[str | None, list[str]]:
+    """What the ground search's own scores say of its poses (``info["agreement"]``, one per
+    photo: :func:`~sparsepose_lite.search.joint.view_agreement`; a method without it: nothing).
+
+    Returns:
+        ``(line, per_photo)``: one line for the photo set when the search found no ground to
+        match (mean below :data:`~sparsepose_lite.search.joint.SET_AGREEMENT_FLOOR`) or some
+        photos matched none (below :data:`~sparsepose_lite.search.joint.VIEW_AGREEMENT_FLOOR`),
+        else ``None``; and each photo's warning (``""``: none).
+    """
+    agreement = info.get("agreement")
+    if agreement is None:
+        return None, [""] * len(photos)
+    per_photo = [
+        f"the ground search matched no other photo's ground here (agreement {a:.2f})"
+        if a < VIEW_AGREEMENT_FLOOR
+        else ""
+        for a in agreement
+    ]
+    mean = sum(agreement) / len(agreement)
+    if mean < SET_AGREEMENT_FLOOR:
+        return (
+            f"the ground search found no ground to match (agreement {mean:.2f}, below "
+            f"{SET_AGREEMENT_FLOOR}): these poses are a guess; it needs the ground around the "
+            "object in view of every photo",
+            per_photo,
+        )
+    lost = [p.name for p, w in zip(photos, per_photo, strict=True) if w]
+    if lost:
+        return (
+            f"the ground search matched no other photo's ground in {', '.join(lost)} (agreement "
+            f"below {VIEW_AGREEMENT_FLOOR}): their poses are a guess",
+            per_photo,
+        )
+    return None, per_photo
 
 
 def check_out_is_not_a_photo_folder(
@@ -171,10 +210,12 @@ def predict_folder(
         notes.append(f"--masks is not used by the method {method}: it reads whole photos")
     problem = PoseProblem(views.images, views.K, seed=seed, name=str(photos[0].path.parent))
     result = pose_method(problem)
+    line, warned = search_warnings(result.info, photos)
+    notes += [line] if line else []
     cameras = [
-        PhotoCamera(p.path, p.size, K, R, t, bool(placed), source)
-        for p, K, R, t, placed, source in zip(
-            photos, Ks, result.R, result.t, result.registered, sources, strict=True
+        PhotoCamera(p.path, p.size, K, R, t, bool(placed), source, warning)
+        for p, K, R, t, placed, source, warning in zip(
+            photos, Ks, result.R, result.t, result.registered, sources, warned, strict=True
         )
     ]
     poses = PredictedPoses(

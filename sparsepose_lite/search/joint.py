@@ -29,7 +29,25 @@ from __future__ import annotations
 
 import torch
 
-__all__ = ["joint_yaw_bins", "total_score"]
+__all__ = [
+    "SET_AGREEMENT_FLOOR",
+    "VIEW_AGREEMENT_FLOOR",
+    "joint_yaw_bins",
+    "total_score",
+    "view_agreement",
+]
+
+#: A photo set whose mean :func:`view_agreement` is below this: the search found no ground to
+#: match, and its poses are a guess. Measured with the shipped checkpoint, C = 5, 16 sequences
+#: of the held-out categories each (``python docs/experiments/search_agreement.py``): with the
+#: world's ground the sets' means run 0.37 to 0.94 (RRA@15 80.6 %), with a plain background
+#: -1.0 to 0.63 (RRA@15 13.8 %), 10 of those 16 below 0.3 and none of the world's.
+SET_AGREEMENT_FLOOR = 0.3
+
+#: A view whose :func:`view_agreement` is below this matched no other view's ground: the search
+#: could not place it. Same measurement: the world's 80 views run 0.26 to 0.97, the plain
+#: background's -1.0 to 0.71, 42 of those 80 below 0.2 and none of the world's.
+VIEW_AGREEMENT_FLOOR = 0.2
 
 
 def _support(L: torch.Tensor, theta: torch.Tensor, members: list[int], j: int) -> torch.Tensor:
@@ -49,6 +67,32 @@ def total_score(L: torch.Tensor, theta: torch.Tensor) -> float:
     a, b = torch.meshgrid(torch.arange(C), torch.arange(C), indexing="ij")
     off = a != b
     return float(L[a[off], b[off], (theta[b[off]] - theta[a[off]]) % NA].sum())
+
+
+def view_agreement(T: torch.Tensor, theta: torch.Tensor) -> torch.Tensor:
+    """How well each view's yaw agrees with the others': the mean over its pairs (both ways)
+    of the pair scores at the yaws found.
+
+    Args:
+        T: ``(C, C, NA)`` pair scores (:func:`~sparsepose_lite.search.scores.pairwise_yaw_scores`:
+            masked NCC in [-1, 1], -1 where two views share too little ground).
+        theta: ``(C,)`` yaw bins (:func:`joint_yaw_bins`).
+
+    Returns:
+        ``(C,)``: near 1 where a view's ground matches the others' at its yaw, near 0 (or -1)
+        where it matches nothing (no textured ground in view).
+
+    >>> T = torch.zeros(3, 3, 8, dtype=torch.float64)
+    >>> T[0, 1, 2] = T[1, 0, 6] = 0.9  # views 0 and 1 agree on a yaw 2 bins apart
+    >>> view_agreement(T, torch.tensor([0, 2, 5])).tolist()
+    [0.45, 0.45, 0.0]
+    """
+    C, _, NA = T.shape
+    a, b = torch.meshgrid(torch.arange(C), torch.arange(C), indexing="ij")
+    at = T[a, b, (theta[b] - theta[a]) % NA]  # (C, C): pair (a, b) at the yaws found
+    both = (at + at.T) / 2
+    off = ~torch.eye(C, dtype=torch.bool)
+    return (both * off).sum(1) / off.sum(1)
 
 
 def joint_yaw_bins(L: torch.Tensor, max_sweeps: int = 10) -> torch.Tensor:

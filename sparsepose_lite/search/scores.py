@@ -27,7 +27,14 @@ from __future__ import annotations
 
 import torch
 
-__all__ = ["circular_ncc", "offset_grid", "pairwise_yaw_scores"]
+__all__ = ["MIN_STD", "circular_ncc", "offset_grid", "pairwise_yaw_scores"]
+
+#: A shift whose samples in common vary less than this (standard deviation, in gray levels of
+#: [0, 1]) in either view scores -1: a ground of one colour has no yaw, and the NCC of nearly
+#: constant samples is rounding noise over rounding noise (values in the thousands were seen
+#: on one-colour backgrounds). Textured ground varies by 0.06 to 0.13 (the synthetic world's
+#: held-out views); no pose of those changes with this floor.
+MIN_STD = 0.01
 
 
 def _xcorr(A: torch.Tensor, B: torch.Tensor) -> torch.Tensor:
@@ -78,6 +85,7 @@ def pairwise_yaw_scores(
     centre_warps: tuple[torch.Tensor, torch.Tensor],
     offset_warps: tuple[torch.Tensor, torch.Tensor],
     min_overlap: float = 30.0,
+    min_std: float = MIN_STD,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """``T[a, b, s]`` for every ordered pair of views, and the offset of b that gave it.
 
@@ -91,6 +99,8 @@ def pairwise_yaw_scores(
         offset_warps: ``(values, valid)``, each ``(C, O, NR, NA)``: every view's warp at O
             offsets of its centre.
         min_overlap: see :func:`circular_ncc`.
+        min_std: shifts where either view's samples in common vary less score -1
+            (:data:`MIN_STD`).
 
     Returns:
         ``scores (C, C, NA)`` (the diagonal is -1) and ``best_offset (C, C, NA)`` (the index of
@@ -111,8 +121,9 @@ def pairwise_yaw_scores(
     saa, sbb, sab = xc("vv", "w"), xc("w", "vv"), xc("v", "v")
     m = n.clamp_min(1.0)
     cov = sab - sa * sb / m
-    var = (saa - sa * sa / m).clamp_min(0) * (sbb - sb * sb / m).clamp_min(0)
-    ncc = torch.where(n >= min_overlap, cov / var.sqrt().clamp_min(1e-8), torch.full_like(n, -1.0))
+    var_a, var_b = (saa - sa * sa / m).clamp_min(0), (sbb - sb * sb / m).clamp_min(0)
+    ok = (n >= min_overlap) & (torch.minimum(var_a, var_b) >= m * min_std**2)
+    ncc = torch.where(ok, cov / (var_a * var_b).sqrt().clamp_min(1e-8), torch.full_like(n, -1.0))
     scores, best = ncc.max(dim=2)
     eye = torch.eye(A.shape[0], dtype=torch.bool)
     scores[eye] = -1.0

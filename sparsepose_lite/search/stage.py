@@ -37,7 +37,7 @@ import torch
 from torch import nn
 
 from .._checks import check_shape
-from .joint import joint_yaw_bins
+from .joint import joint_yaw_bins, view_agreement
 from .polar import ground_frames, polar_ground_points, poses_from_yaw, sample_polar
 from .scores import offset_grid, pairwise_yaw_scores
 from .view_head import ViewGeometryHead, foot_in_camera
@@ -118,8 +118,10 @@ class GroundYawSearch(nn.Module):
 
         Returns:
             ``R (C, 3, 3)``, ``t (C, 3)`` (world-to-camera, float64; the world's origin at view
-            0's foot, +z up), ``yaw_bins (C,)``, ``scores (C, C, n_angles)``, and the head's
-            ``up``, ``foot``, ``object_prob``.
+            0's foot, +z up), ``yaw_bins (C,)``, ``scores (C, C, n_angles)``, ``agreement
+            (C,)`` (each view's mean pair score at the yaws found,
+            :func:`~sparsepose_lite.search.joint.view_agreement`: low where its ground matched
+            nothing), and the head's ``up``, ``foot``, ``object_prob``.
         """
         C = images.shape[0]
         check_shape(K, "K", (C, 3, 3))
@@ -141,4 +143,5 @@ class GroundYawSearch(nn.Module):
         bins = joint_yaw_bins(log_p)
         yaw = bins.double() * (2 * math.pi / cfg.n_angles)
         R, t = poses_from_yaw(geo["up"], geo["foot"], yaw)
-        return {"R": R, "t": t, "yaw_bins": bins, "scores": scores, **geo}
+        agreement = view_agreement(scores, bins)
+        return {"R": R, "t": t, "yaw_bins": bins, "scores": scores, "agreement": agreement, **geo}

@@ -104,3 +104,44 @@ def test_options_a_method_does_not_use_are_noted(photo_folder, tmp_path):
             photo_folder, "identity", fov=60.0, checkpoint="x.pt", masks=tmp_path / "masks"
         )
     assert [n.split(" is not used")[0] for n in poses.notes] == ["--checkpoint", "--masks"]
+
+
+def _rendered_photos(folder, category, seed, background):
+    """Five frames around one world sequence, as 64 px PNGs; their focal length in pixels."""
+    import numpy as np
+    from PIL import Image
+
+    from sparsepose_lite.world import make_sequence
+
+    out = make_sequence(category, seed, 100, 64, background=background).render([0, 25, 50, 75, 99])
+    folder.mkdir()
+    for k, rgb in enumerate(out["rgb"]):
+        pixels = (rgb.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+        Image.fromarray(pixels).save(folder / f"{k}.png")
+    return float(out["K"][0, 0, 0])
+
+
+@pytest.mark.parametrize(
+    "category, seed, background, warns",
+    [("couch", 1000, "world", False), ("wineglass", 1003, "plain", True)],
+)
+def test_the_search_warns_when_it_finds_no_ground(
+    tmp_path, capsys, category, seed, background, warns
+):
+    from sparsepose_lite.cli import main
+
+    photos, out = tmp_path / "photos", tmp_path / "out"
+    focal = _rendered_photos(photos, category, seed, background)
+    rc = main(["predict", str(photos), "--method", "search", "--focal-px", str(focal)]
+              + ["--out", str(out)])  # fmt: skip
+    warned = [ln for ln in capsys.readouterr().err.splitlines() if "ground search" in ln]
+    cameras = json.loads((out / "cameras.json").read_text())
+    assert rc == 0 and len(cameras["info"]["agreement"]) == 5
+    flagged = [c for c in cameras["cameras"] if "warning" in c]
+    if warns:
+        assert len(warned) == 1 and warned[0].startswith("sparsepose-lite predict: warning: the")
+        assert "found no ground to match" in warned[0]
+        assert [n for n in cameras["notes"] if "found no ground" in n]
+        assert len(flagged) == 5 and "matched no other photo's ground" in flagged[0]["warning"]
+    else:
+        assert not warned and not flagged and min(cameras["info"]["agreement"]) > 0.5
