@@ -93,27 +93,36 @@ def nearest_neighbour_error(fa: torch.Tensor, fb: torch.Tensor, ia, uv_b) -> tor
     return (match - uv_b).norm(dim=1)
 
 
-def feature_maps(images: torch.Tensor, encoders: dict, paired: bool) -> dict[str, torch.Tensor]:
+def feature_maps(images: torch.Tensor, encoders: dict) -> dict[str, torch.Tensor]:
     """Each encoder's feature map of ``images (N, 3, S, S)``, upsampled to ``(N, D, S, S)``
-    (with ``paired``, each view is stacked with view 0, as the model's encoder reads it)."""
+    (an encoder maps the views to ``(features, global)``, as the package's encoders do)."""
     S = images.shape[-1]
     maps = {"rgb": images - images.mean((2, 3), keepdim=True)}
-    inputs = torch.cat([images, images[:1].expand_as(images)], 1) if paired else images
     with torch.no_grad():
         for name, enc in encoders.items():
-            feats = enc(inputs)[0]
+            feats = enc(images)[0]
             maps[name] = F.interpolate(feats, size=(S, S), mode="bilinear", align_corners=False)
     return maps
 
 
-def probe(model_path, sequences: int, size: int, radius: float, most: int) -> dict:
-    """Hits and counts per (feature map, bin, subset)."""
+def model_encoders(model_path) -> dict:
+    """``shipped``: the model's encoder as its refiner reads it (with ``encoder_input="paired"``
+    each view stacked with view 0); ``random``: the same architecture, randomly initialised."""
     model = load_model(model_path)
-    shipped = model.encoder.eval()
     torch.manual_seed(0)
-    random = build_encoder(model.cfg, load_weights=False).eval()
+    nets = {"shipped": model.encoder.eval(), "random": build_encoder(model.cfg, False).eval()}
     paired = model.cfg.encoder_input == "paired"
-    encoders = {"shipped": shipped, "random": random}
+
+    def reader(net):
+        if not paired:
+            return net
+        return lambda x: net(torch.cat([x, x[:1].expand_as(x)], 1))
+
+    return {name: reader(net) for name, net in nets.items()}
+
+
+def probe(encoders: dict, sequences: int, size: int, radius: float, most: int) -> dict:
+    """Hits and counts per (feature map, bin, subset) on the development sequences."""
     gen = torch.Generator().manual_seed(0)
     tally: dict = {}
     for cat in TEST_CATEGORIES:
@@ -122,7 +131,7 @@ def probe(model_path, sequences: int, size: int, radius: float, most: int) -> di
             start = int(torch.randint(0, 100, (1,), generator=gen))
             frames = [start] + [(start + g) % 100 for g in FRAME_GAPS]
             v = crop_views(seq, frames, size)
-            maps = feature_maps(v["rgb"], encoders, paired)
+            maps = feature_maps(v["rgb"], encoders)
             for b in range(1, len(frames)):
                 angle = math.degrees(float(geodesic_angle(v["R"][0], v["R"][b])))
                 bin_ = next(k for k in BINS if k[0] <= angle < k[1])
@@ -136,6 +145,24 @@ def probe(model_path, sequences: int, size: int, radius: float, most: int) -> di
     return tally
 
 
+def probe_table(encoders: dict, sequences: int, size: int, radius: float, most: int,
+                bins=BINS) -> dict:  # fmt: skip
+    """Run :func:`probe` and print its table (one row per feature map and subset)."""
+    tally = probe(encoders, sequences, size, radius, most)
+    chance = math.pi * radius**2 / size**2
+    print(f"NN within {radius:g} px, % of correspondences (chance {100 * chance:.1f} %)")
+    header = " ".join(f"{f'{lo}-{hi}°':>14}" for lo, hi in bins)
+    print(f"{'features':10} {'subset':7} {header}")
+    for name in [*encoders, "rgb"]:
+        for subset in ("all", "object"):
+            cells = []
+            for bin_ in bins:
+                h, n = tally.get((name, bin_, subset), (0, 0))
+                cells.append(f"{100 * h / n:5.1f} ({n:6d})" if n else f"{'-':>14}")
+            print(f"{name:10} {subset:7} " + " ".join(f"{c:>14}" for c in cells))
+    return tally
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("model", nargs="?", default=None, help="model.pt (default: the shipped one)")
@@ -145,20 +172,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--most", type=int, default=400, help="correspondences per pair at most")
     args = p.parse_args(argv)
     torch.set_num_threads(2)
-    tally = probe(
-        args.model or shipped_checkpoint(), args.sequences, args.size, args.radius, args.most
-    )
-    chance = math.pi * args.radius**2 / args.size**2
-    print(f"NN within {args.radius:g} px, % of correspondences (chance {100 * chance:.1f} %)")
-    header = " ".join(f"{f'{lo}-{hi}°':>14}" for lo, hi in BINS)
-    print(f"{'features':10} {'subset':7} {header}")
-    for name in ("shipped", "random", "rgb"):
-        for subset in ("all", "object"):
-            cells = []
-            for bin_ in BINS:
-                h, n = tally.get((name, bin_, subset), (0, 0))
-                cells.append(f"{100 * h / n:5.1f} ({n:6d})" if n else f"{'-':>14}")
-            print(f"{name:10} {subset:7} " + " ".join(f"{c:>14}" for c in cells))
+    encoders = model_encoders(args.model or shipped_checkpoint())
+    probe_table(encoders, args.sequences, args.size, args.radius, args.most)
 
 
 if __name__ == "__main__":
