@@ -48,7 +48,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from .cli import configure_parser, main, parse_methods, parse_views
+from ..command_options import parse_methods, parse_views
+from .cli import configure_parser, main
 
 _LAZY = {
     "CONFIG": "run",

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..evaluation.cli import add_force_option, add_run_options, apply_run_options
+from ..command_options import add_force_option, add_run_options, apply_run_options
 from ..evaluation.run import recorded_checkpoint_file
 from .curves import ABLATIONS
 from .make import FIGURES, WRITES, make_figures
@@ -52,6 +52,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    # lazy: --help and argument errors answer without torch
     from .._checks import output_folder
 
     apply_run_options(args, plotting=True)

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..baselines.registry import default_methods
-from ..evaluation.cli import (
+from ..command_options import (
     add_force_option,
     add_run_options,
     apply_run_options,
@@ -76,8 +76,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from .._checks import output_folder
-
     if args.device != "cpu":
         raise ValueError(f"--device: only cpu is supported, got {args.device!r}")
     if args.steps < 1:
@@ -88,19 +86,18 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(
             f"--seconds must be more than 0 (or left out: no limit), got {args.seconds}"
         )
-    from .run import CONFIG, novel_views
-
-    output_folder(args.out, made_by=CONFIG, force=args.force)  # CONFIG: written first
-    apply_run_options(args, plotting=True)
+    # lazy: --help and argument errors answer without torch (so, after the checks)
+    from .._checks import output_folder
+    from ..baselines.base import without_search_methods
+    from ..model import shipped_checkpoint
     from .fit import FitSettings
     from .report import CSV, FIGURE, method_means
-
+    from .run import CONFIG, novel_views
+    output_folder(args.out, made_by=CONFIG, force=args.force)  # CONFIG: written first
+    apply_run_options(args, plotting=True)
     settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)
     methods = parse_methods(args.methods)
     if args.methods == [DEFAULT_METHODS]:
-        from ..baselines.base import without_search_methods
-        from ..model import shipped_checkpoint
-
         methods, why = without_search_methods(methods, args.checkpoint or shipped_checkpoint())
         if why:
             print(f"nvs: skipped: {why}")

@@ -37,13 +37,7 @@ command starts without torch.
 from __future__ import annotations
 
 from .._lazy import lazy_exports
-from ..baselines.registry import default_methods
-from .cli import configure_parser, main
-
-#: The method ``predict`` uses unless told otherwise, the one the registry marks for it
-#: (:mod:`sparsepose_lite.baselines.registry`, which says why): the package's best learned
-#: method that assumes nothing of the scene.
-DEFAULT_METHOD = default_methods("predict")[0]
+from .cli import DEFAULT_METHOD, configure_parser, main
 
 _LAZY = {
     "EXPORTS": "exports",

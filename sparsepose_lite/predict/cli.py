@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from ..baselines.registry import registered_methods
+from ..baselines.registry import default_methods, registered_methods
+from ..command_options import add_force_option, apply_run_options
+
+#: The method ``predict`` uses unless told otherwise, the one the registry marks for it
+#: (:mod:`sparsepose_lite.baselines.registry`, which says why): the package's best learned
+#: method that assumes nothing of the scene.
+DEFAULT_METHOD = default_methods("predict")[0]
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
-    from ..evaluation.cli import add_force_option
-    from . import DEFAULT_METHOD
-
     parser.add_argument(
         "images",
         nargs="+",
@@ -69,7 +73,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def describe(poses) -> list[str]:
     """The lines ``predict`` prints: the method and, per photo, where its camera is."""
-    from ..cameras import camera_centers
+    from ..cameras import camera_centers  # lazy: --help answers without torch
 
     C = len(poses.cameras)
     ckpt = poses.checkpoint
@@ -91,9 +95,7 @@ def describe(poses) -> list[str]:
 
 
 def main(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from ..evaluation.cli import apply_run_options
+    # lazy: --help and argument errors answer without torch
     from .exports import EXPORTS
     from .run import predict_folder
 

@@ -43,6 +43,7 @@ The package: :mod:`~.plan` (:class:`Plan`, :func:`make_plan`), :mod:`~.run` (the
 :func:`reproduce`), :mod:`~.report` (``REPORT.md``) and :mod:`~.cli`.
 """
 
+from .._lazy import lazy_exports
 from .cli import configure_parser, main
 from .plan import (
     DEFAULT_CHECKPOINT,
@@ -54,8 +55,19 @@ from .plan import (
     default_methods,
     make_plan,
 )
-from .report import check_targets, machine_info, write_report
-from .run import base_run_config, ensure_test_set, reproduce, run_ablations
+
+# The steps and the report import torch: they load on first use, so that the command line's
+# --help answers without torch.
+_LAZY = {
+    "base_run_config": "run",
+    "check_targets": "report",
+    "ensure_test_set": "run",
+    "machine_info": "report",
+    "reproduce": "run",
+    "run_ablations": "run",
+    "write_report": "report",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
 
 __all__ = [
     "DEFAULT_CHECKPOINT",

@@ -6,7 +6,7 @@ import argparse
 import shlex
 import sys
 
-from ..evaluation.cli import (
+from ..command_options import (
     add_force_option,
     add_run_options,
     apply_run_options,
@@ -76,6 +76,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    # lazy: --help and argument errors answer without torch
     from .._checks import output_folder
     from .run import reproduce
 

@@ -29,6 +29,7 @@ folder's state), :mod:`.data` (the training data of a curriculum stage and an ep
 (``sparsepose-lite pretrain-encoder``), which a run can then start from, frozen.
 """
 
+from .._lazy import lazy_exports
 from .cli import config_from_args, configure_parser, main
 from .config import (
     RUN_PRESETS,
@@ -40,8 +41,16 @@ from .config import (
     widest_window,
     window_label,
 )
-from .loop import NonFiniteLossError, train
-from .monitor import evaluate_model, plot_learning_curve
+
+# The loop and the monitor import torch: they load on first use, so that the command line's
+# --help answers without torch.
+_LAZY = {
+    "NonFiniteLossError": "loop",
+    "evaluate_model": "monitor",
+    "plot_learning_curve": "monitor",
+    "train": "loop",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
 
 __all__ = [
     "RUN_PRESETS",

@@ -11,7 +11,6 @@ from typing import Any
 from ..files import check_resume_manifest
 from ..model.config import SparsePoseConfig
 from .config import RUN_PRESETS, RunConfig, get_run_preset, parse_curriculum
-from .loop import train
 
 # ----------------------------------------------------------------------------- CLI
 
@@ -247,7 +246,9 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
 
 
 def main(args: argparse.Namespace) -> int:
+    # lazy, as in _main_view_head: --help and argument errors answer without torch
     from .._checks import writable_folder
+    from .loop import train
 
     writable_folder(args.out)
     if args.stage == "view-head":
@@ -317,7 +318,7 @@ def _check_resumed_settings(args: argparse.Namespace, settings: dict[str, Any]) 
 
 def _main_view_head(args: argparse.Namespace) -> int:
     """``train --stage view-head``: :func:`sparsepose_lite.train.view_head.train_view_head`."""
-    from .view_head import ViewHeadConfig, train_view_head
+    from .view_head import ViewHeadConfig, train_view_head  # lazy: --help without torch
 
     unused = given_options(args, POSE_STAGE_ONLY)
     if unused:
