@@ -35,6 +35,7 @@ from typing import Any
 
 import torch
 
+from ..model import has_search_stage
 from .registry import (
     _REGISTRY,  # noqa: F401 (tests scratch it)
     OPTIONAL_LIBRARIES,
@@ -315,7 +316,6 @@ def without_search_methods(methods: list[str], checkpoint) -> tuple[list[str], s
     wanted = [m for m in methods if m in search]
     if not wanted:
         return list(methods), None
-    from ..model import has_search_stage
 
     if has_search_stage(checkpoint):
         return list(methods), None

@@ -32,7 +32,9 @@ import pycolmap
 import torch
 from PIL import Image
 
+from .. import world
 from ..cameras import colmap_from_opencv, opencv_from_colmap
+from ..metrics import camera_metrics
 from .base import PoseMethod, PoseProblem, PoseResult
 
 __all__ = ["ColmapSfM", "run_colmap", "dense_control"]
@@ -270,10 +272,8 @@ def dense_control(
         ``{"registered": fraction, "rra@15": ..., (all metrics), "frames", "seconds_render",
         "seconds_colmap", "arc_degrees", "category", "seed"}``.
     """
-    from ..metrics import camera_metrics
-
     if make_sequence is None:
-        from ..world import make_sequence
+        make_sequence = world.make_sequence
     t0 = time.perf_counter()
     seq = make_sequence(category, seed, n_frames=n_frames, image_size=image_size)
     frames = list(range(n_frames))

@@ -23,6 +23,7 @@ from __future__ import annotations
 import torch
 
 from ..model.inference import load_model, predict_poses
+from ..model.searched_poses import search_poses
 from .base import PoseMethod, PoseProblem, PoseResult
 
 
@@ -73,8 +74,6 @@ class _SearchMethod(PoseMethod):
     refine = True
 
     def __init__(self, checkpoint: str, seed: int = 0) -> None:
-        from ..model.searched_poses import search_poses
-
         self.model = load_model(checkpoint)
         if self.model.search is None:
             raise ValueError(

@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 import torch
 
+import sparsepose_lite.world as world
+
 from . import co3d
 from .crops import assemble_views, crop_nearest, whole_frames
 from .crops import crop_resize as crop_resize  # re-exported: importable from here as before
@@ -47,8 +49,6 @@ PROTOCOLS = ("random", "uniform")
 
 
 def _world():
-    import sparsepose_lite.world as world
-
     return world
 
 

@@ -7,6 +7,9 @@ with a fixed seed, so that every score of a model on it (training's ``metrics.cs
 
 from __future__ import annotations
 
+from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
+from .dataset import OnTheFlyDataset
+
 
 def heldout_dataset(
     C: int,
@@ -30,9 +33,6 @@ def heldout_dataset(
         an :class:`~sparsepose_lite.data.dataset.OnTheFlyDataset` in ``"eval"`` mode, its
         samples in category order.
     """
-    from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
-    from .dataset import OnTheFlyDataset
-
     cats = TEST_CATEGORIES if split == "test" else TRAIN_CATEGORIES
     return OnTheFlyDataset(
         split=split,

@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from ..world import make_sequence
+
 __all__ = ["view_batch"]
 
 
@@ -38,8 +40,6 @@ def view_batch(
         ``R (N, 3, 3)``, ``t (N, 3)`` (OpenCV world-to-camera), ``ground_z (N,)`` (the ground's
         height under each frame's object; world +z up, object centred on the z axis).
     """
-    from ..world import make_sequence
-
     rng = np.random.default_rng([int(seed), int(step), 7919])
     parts: dict[str, list] = {k: [] for k in ("images", "masks", "K", "R", "t", "ground_z")}
     for _ in range(n_sequences):

@@ -18,7 +18,14 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import torch
+
+from ..data.dataset import collate, to_model_batch
 from ..data.heldout import heldout_dataset
+from ..metrics import METRIC_KEYS, aggregate_metrics, camera_metrics
+from ..model.searched_poses import search_poses
+from ..model.start_poses import perturb_poses
+from ..model.synchronise import synchronised_poses
 
 #: A function of a model batch (:func:`~sparsepose_lite.data.dataset.to_model_batch`) and a
 #: ``torch.Generator`` to named pose sets ``{name: (R (B, C, 3, 3), t (B, C, 3))}``.
@@ -38,9 +45,6 @@ def model_pose_sets(
     ``"init"`` is that start."""
 
     def pose_sets(batch: dict[str, Any], generator) -> dict[str, tuple[Any, Any]]:
-        from ..model.start_poses import perturb_poses
-        from ..model.synchronise import synchronised_poses
-
         given = None
         if start is not None:
             given = perturb_poses(batch["R"], batch["t"], batch["mask"], *start, generator)
@@ -62,9 +66,6 @@ def search_pose_sets(model, refine: bool | None = None) -> PoseSets:
     :func:`sparsepose_lite.model.searched_poses.search_poses`)."""
 
     def pose_sets(batch: dict[str, Any], generator) -> dict[str, tuple[Any, Any]]:
-        import torch
-
-        from ..model.searched_poses import search_poses
 
         B, C = batch["mask"].shape
         use_refiner = model.refiner is not None and refine is not False
@@ -86,10 +87,6 @@ def _sequence_metrics(
     pose_sets: PoseSets, ds, device, generator, batch_size: int
 ) -> dict[str, list[dict[str, Any]]]:
     """Per pose set, one ``{"category", metric: value}`` per sequence of ``ds``."""
-    import torch
-
-    from ..data.dataset import collate, to_model_batch
-    from ..metrics import camera_metrics
 
     records: dict[str, list[dict[str, Any]]] = {}
     for start in range(0, len(ds), batch_size):
@@ -151,9 +148,6 @@ def heldout_metrics(
         ``prefix`` is ``""`` for the pose set ``""`` and ``f"{name}_"`` for the others; per C
         in the order of ``views``, then the means.
     """
-    import torch
-
-    from ..metrics import METRIC_KEYS, aggregate_metrics
 
     is_model = isinstance(predict, torch.nn.Module)
     if image_size is None:

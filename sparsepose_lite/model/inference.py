@@ -36,6 +36,7 @@ from ..files import atomic_torch_save
 from ..search.stage import SearchConfig
 from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
 from .pipeline import PipelineConfig, PosePipeline, split_config
+from .searched_poses import search_poses
 from .sparsepose import SparsePose
 from .synchronise import synchronised_poses
 
@@ -330,8 +331,6 @@ def predict_poses(
 
 def _searched(model: PosePipeline, frames: list, K: torch.Tensor, seed: int, return_steps: bool):
     """``predict_poses(..., search=True)``: full frames of one size through the search."""
-    from .searched_poses import search_poses
-
     sizes = {tuple(x.shape[-2:]) for x in frames}
     if len(sizes) != 1:
         raise ValueError(f"search: the full frames must have one size, got {sorted(sizes)}")

@@ -93,6 +93,7 @@ def main(args: argparse.Namespace) -> int:
     from .fit import FitSettings
     from .report import CSV, FIGURE, method_means
     from .run import CONFIG, novel_views
+
     output_folder(args.out, made_by=CONFIG, force=args.force)  # CONFIG: written first
     apply_run_options(args, plotting=True)
     settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)

@@ -153,6 +153,33 @@ def _corrected(R, t, omega, delta):
     return dR @ R, (dR @ t[..., None])[..., 0] + delta
 
 
+def _rays(
+    K: torch.Tensor, R: torch.Tensor, t: torch.Tensor, pix: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """World-space origins and directions ``(N, 3)`` of the rays through pixels ``pix``
+    (``(N, 2)``, row and column) of N cameras ``K (N, 3, 3)``, ``R (N, 3, 3)``, ``t (N, 3)``."""
+    uv1 = torch.cat([pix.flip(-1).float(), torch.ones(len(pix), 1)], -1)
+    d = (R.transpose(-1, -2) @ (torch.linalg.inv(K) @ uv1[..., None]))[..., 0]
+    o = -(R.transpose(-1, -2) @ t[..., None])[..., 0]
+    return o, d
+
+
+def _fit_losses(
+    field: VoxelField,
+    o: torch.Tensor,
+    d: torch.Tensor,
+    target: torch.Tensor,
+    mask: torch.Tensor,
+    st: FitSettings,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The colour MSE of rays ``o``, ``d`` (``(N, 3)``) against ``target`` (``(N, 3)``), and
+    the loss to minimise: plus the mask MSE against ``mask`` (``(N,)``) and total variation."""
+    rgb, alpha = field.render_rays(o, d, jitter=True)
+    loss = ((rgb - target) ** 2).mean()
+    total = loss + st.mask_weight * ((alpha - mask) ** 2).mean()
+    return loss, total + st.tv_weight * field.total_variation()
+
+
 def fit_field(
     images: torch.Tensor,
     masks: torch.Tensor,
@@ -190,7 +217,7 @@ def fit_field(
     free = torch.as_tensor(refine, dtype=torch.float32).expand(C).clone()[:, None]
     free[0] = 0.0  # camera 0 holds the gauge (the final alignment takes out the rest)
     pix = torch.stack(torch.meshgrid(torch.arange(H), torch.arange(W), indexing="ij"), -1)
-    pix = pix.reshape(-1, 2)
+    pix = pix.reshape(-1, 2)  # (H * W, 2): (row, column) of each pixel
     switch = [round(st.steps * k / len(st.resolutions)) for k in range(1, len(st.resolutions))]
 
     def optimiser():
@@ -210,14 +237,8 @@ def fit_field(
         cam = torch.randint(0, C, (st.rays,), generator=gen)
         px = torch.randint(0, H * W, (st.rays,), generator=gen)
         Rc, tc = _corrected(R[cam], t[cam], omega[cam] * free[cam], delta[cam] * free[cam])
-        Kinv = torch.linalg.inv(K[cam])
-        uv1 = torch.cat([pix[px].flip(-1).float(), torch.ones(st.rays, 1)], -1)
-        d = (Rc.transpose(-1, -2) @ (Kinv @ uv1[..., None]))[..., 0]
-        o = -(Rc.transpose(-1, -2) @ tc[..., None])[..., 0]
-        rgb, alpha = field.render_rays(o, d, jitter=True)
-        loss = ((rgb - target[cam, px]) ** 2).mean()
-        total = loss + st.mask_weight * ((alpha - mask[cam, px]) ** 2).mean()
-        total = total + st.tv_weight * field.total_variation()
+        o, d = _rays(K[cam], Rc, tc, pix[px])
+        loss, total = _fit_losses(field, o, d, target[cam, px], mask[cam, px], st)
         opt.zero_grad(set_to_none=True)
         total.backward()
         opt.step()

@@ -4,10 +4,15 @@ per method beside the truth)."""
 
 from __future__ import annotations
 
+import io
 from collections.abc import Sequence
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+from PIL import Image
+
+from ..files import atomic_write_bytes, write_csv
 
 __all__ = ["write_report", "method_means", "plot_nvs", "CSV", "FIGURE", "CSV_COLUMNS"]
 
@@ -43,9 +48,6 @@ def method_means(records: Sequence[dict], key: str) -> dict[str, dict[int, float
 
 def plot_nvs(records: Sequence[dict], out: Path, methods: Sequence[str]):
     """The figure (module docstring); returns the matplotlib figure."""
-    import matplotlib.pyplot as plt
-    from PIL import Image
-
     methods = [m for m in methods if any(r["method"] == m for r in records)]
     C_max = max(int(r["views"]) for r in records)
     first = next(r for r in records if int(r["views"]) == C_max)
@@ -80,11 +82,6 @@ def plot_nvs(records: Sequence[dict], out: Path, methods: Sequence[str]):
 
 def write_report(records: Sequence[dict], out: Path, methods: Sequence[str]) -> None:
     """Write ``nvs.csv`` and ``nvs.png`` (and ``nvs.pdf``) into ``out``."""
-    import io
-
-    import matplotlib.pyplot as plt
-
-    from ..files import atomic_write_bytes, write_csv
 
     if not records:
         return

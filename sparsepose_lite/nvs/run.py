@@ -22,12 +22,17 @@ from typing import Any
 
 import numpy as np
 import torch
+from PIL import Image
+from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
 from .._checks import check_image_side
+from ..baselines import get_method, method_info
 from ..baselines.registry import default_methods
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
 from ..evaluation.records import record_key, scored_record
 from ..evaluation.run import plan_tasks, resolve_checkpoint, root_categories, run_task, run_tasks
+from ..files import atomic_write_bytes, check_resume_manifest, read_jsonl, recorded_path
+from ..metrics import camera_metrics
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
 from .report import CSV_COLUMNS, render_name, write_report
 
@@ -73,8 +78,6 @@ def start_poses(problems, case, name, model, checkpoint_sha, log) -> dict[str, A
 def score_images(truth: torch.Tensor, renders: torch.Tensor) -> tuple[float, float]:
     """Mean PSNR (dB) and SSIM of ``renders`` against ``truth``, both ``(V, 3, H, W)`` in [0, 1]
     (scikit-image's metrics, data range 1)."""
-    from skimage.metrics import peak_signal_noise_ratio, structural_similarity
-
     a = truth.permute(0, 2, 3, 1).double().numpy()
     b = renders.permute(0, 2, 3, 1).double().numpy()
     psnr = [peak_signal_noise_ratio(x, y, data_range=1.0) for x, y in zip(a, b, strict=True)]
@@ -87,8 +90,6 @@ def score_images(truth: torch.Tensor, renders: torch.Tensor) -> tuple[float, flo
 
 def png_bytes(images: torch.Tensor) -> bytes:
     """``images (V, 3, H, W)`` in [0, 1] side by side as PNG bytes."""
-    from PIL import Image
-
     row = torch.cat(list(images.clamp(0, 1)), dim=2).permute(1, 2, 0)
     buf = io.BytesIO()
     Image.fromarray((row.numpy() * 255 + 0.5).astype(np.uint8)).save(buf, format="PNG")
@@ -97,9 +98,6 @@ def png_bytes(images: torch.Tensor) -> bytes:
 
 def nvs_task(problems, case, name, model, settings, size, heldout, ckpt_sha, out, log) -> dict:
     """One task (module docstring): the record, with the renders written to ``out``."""
-    from ..files import atomic_write_bytes
-    from ..metrics import camera_metrics
-
     started = time.perf_counter()
     rec = start_poses(problems, case, name, model, ckpt_sha, log)
     s = problems.sample(case)
@@ -183,9 +181,6 @@ def novel_views(
         seed: the evaluation seed (which views, their order).
         progress: show a tqdm bar.
     """
-    from ..baselines import get_method, method_info
-    from ..files import check_resume_manifest, read_jsonl, recorded_path
-
     root, out = Path(data), Path(out)
     if sequences < 1:
         raise ValueError(f"--sequences must be at least 1, got {sequences}")

@@ -37,6 +37,7 @@ from typing import Any
 import torch
 
 from ..cameras import intrinsics_matrix
+from ..files import read_json
 
 __all__ = [
     "DIAGONAL_35MM",
@@ -143,8 +144,6 @@ def read_intrinsics_file(path: str | os.PathLike) -> dict[str | None, Any]:
         FileNotFoundError: no such file.
         ValueError: not JSON, or none of the accepted forms.
     """
-    from ..files import read_json
-
     path = Path(path)
     data = read_json(path)
     if isinstance(data, list):

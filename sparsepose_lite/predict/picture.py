@@ -16,7 +16,14 @@ from __future__ import annotations
 import io
 
 import numpy as np
+import torch
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
 
+from ..cameras import DegenerateRaysError, principal_ray_intersection
+from ..viz import frustum_points, plot_frustums, set_axes_equal, to_numpy, view_camera_frame
 from .poses import PredictedPoses
 
 __all__ = ["frustum_scale", "cameras_png", "TEXTURE_SIDE"]
@@ -41,9 +48,6 @@ def frustum_scale(centers: np.ndarray) -> float:
 def looked_at(R: np.ndarray, t: np.ndarray) -> np.ndarray | None:
     """The point ``(3,)`` nearest to every camera's optical axis (where the object is, if the
     cameras look at it), or ``None`` for fewer than 2 cameras or (nearly) parallel axes."""
-    import torch
-
-    from ..cameras import DegenerateRaysError, principal_ray_intersection
 
     if len(R) < 2:
         return None
@@ -55,8 +59,6 @@ def looked_at(R: np.ndarray, t: np.ndarray) -> np.ndarray | None:
 
 def _texture(thumbnail: np.ndarray) -> np.ndarray:
     """``(h, w, 3)`` float in [0, 1]: the thumbnail at most :data:`TEXTURE_SIDE` on a side."""
-    from PIL import Image
-
     im = Image.fromarray(thumbnail)
     im.thumbnail((TEXTURE_SIDE, TEXTURE_SIDE), Image.Resampling.BILINEAR)
     return np.asarray(im, dtype=np.float64) / 255.0
@@ -89,11 +91,6 @@ def _draw_photo(ax, corners: np.ndarray, thumbnail: np.ndarray) -> None:
 
 def cameras_png(poses: PredictedPoses, dpi: int = 80) -> bytes:
     """The picture (see the module docstring) as PNG bytes."""
-    from matplotlib import colormaps
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from ..viz import frustum_points, plot_frustums, set_axes_equal, to_numpy, view_camera_frame
 
     C = len(poses.cameras)
     ncols = 4 if C > 4 else 2

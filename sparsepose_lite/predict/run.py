@@ -19,12 +19,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from .._checks import output_folder
 from ..baselines import PoseProblem, get_method, method_info
 from ..evaluation.run import resolve_checkpoint
 from . import DEFAULT_METHOD
-from .exports import write_exports
+from .exports import EXPORTS, write_exports
 from .intrinsics import photo_intrinsics, read_intrinsics_file
 from .photos import MAX_PHOTOS, MAX_SIDE, Photo, find_mask, list_photos, read_mask, read_photo
 from .poses import PhotoCamera, PredictedPoses
@@ -43,8 +44,6 @@ THUMBNAIL_SIDE = 48
 
 
 def _thumbnail(photo: Photo) -> np.ndarray:
-    from PIL import Image
-
     im = Image.fromarray(photo.pixels)
     im.thumbnail((THUMBNAIL_SIDE, THUMBNAIL_SIDE), Image.Resampling.BILINEAR)
     return np.asarray(im)
@@ -105,6 +104,43 @@ def check_out_is_not_a_photo_folder(
             )
 
 
+def _photo_intrinsics(
+    photos: list[Photo],
+    fov: float | None,
+    focal_px: float | None,
+    intrinsics: str | os.PathLike | None,
+) -> tuple[list, list[str]]:
+    """Each photo's ``K`` (3 x 3) and where it came from, as :func:`predict_folder` documents
+    ``fov``, ``focal_px`` and ``intrinsics``."""
+    table = None if intrinsics is None else read_intrinsics_file(intrinsics)
+    found = [
+        photo_intrinsics(p.size, p.exif, p.name, fov, focal_px, table, str(intrinsics))
+        for p in photos
+    ]
+    return [K for K, _ in found], [source for _, source in found]
+
+
+def _unused_option_notes(method, info, pose_method, checkpoint, masks) -> list[str]:
+    """A note for ``--checkpoint`` or ``--masks`` given to a method that does not use it."""
+    notes = []
+    if checkpoint is not None and not info.needs_checkpoint:
+        notes.append(f"--checkpoint is not used by the method {method}")
+    if masks is not None and not (pose_method.crop and pose_method.needs_images):
+        notes.append(f"--masks is not used by the method {method}: it reads whole photos")
+    return notes
+
+
+def _photo_cameras(photos: list[Photo], Ks: list, sources: list[str], result) -> list[PhotoCamera]:
+    """One :class:`PhotoCamera` per photo from the method's ``result`` (``R`` (C, 3, 3),
+    ``t`` (C, 3), ``registered`` (C,))."""
+    return [
+        PhotoCamera(p.path, p.size, K, R, t, bool(placed), source)
+        for p, K, R, t, placed, source in zip(
+            photos, Ks, result.R, result.t, result.registered, sources, strict=True
+        )
+    ]
+
+
 def predict_folder(
     images: str | os.PathLike | Sequence[str | os.PathLike],
     method: str = DEFAULT_METHOD,
@@ -149,34 +185,19 @@ def predict_folder(
         FileNotFoundError: a missing photo, mask folder, mask or checkpoint.
     """
     if out is not None:
-        from .exports import EXPORTS  # here: exports imports this module
-
         check_out_is_not_a_photo_folder(images, out)  # first: --force does not help
         output_folder(out, EXPORTS, force=force)
     info = method_info(method)  # unknown or unavailable: before any reading
     ckpt = resolve_checkpoint([method], checkpoint)
     photos, mask_arrays = _read_inputs(images, masks, max_side)
-    table = None if intrinsics is None else read_intrinsics_file(intrinsics)
-    found = [
-        photo_intrinsics(p.size, p.exif, p.name, fov, focal_px, table, str(intrinsics))
-        for p in photos
-    ]
-    Ks, sources = [K for K, _ in found], [source for _, source in found]
+    Ks, sources = _photo_intrinsics(photos, fov, focal_px, intrinsics)
     pose_method = get_method(method, checkpoint=ckpt["path"] if ckpt else None)
     views = method_views(pose_method, photos, Ks, mask_arrays)
     notes = _input_notes(photos, max_side) + views.notes
-    if checkpoint is not None and not info.needs_checkpoint:
-        notes.append(f"--checkpoint is not used by the method {method}")
-    if masks is not None and not (pose_method.crop and pose_method.needs_images):
-        notes.append(f"--masks is not used by the method {method}: it reads whole photos")
+    notes += _unused_option_notes(method, info, pose_method, checkpoint, masks)
     problem = PoseProblem(views.images, views.K, seed=seed, name=str(photos[0].path.parent))
     result = pose_method(problem)
-    cameras = [
-        PhotoCamera(p.path, p.size, K, R, t, bool(placed), source)
-        for p, K, R, t, placed, source in zip(
-            photos, Ks, result.R, result.t, result.registered, sources, strict=True
-        )
-    ]
+    cameras = _photo_cameras(photos, Ks, sources, result)
     poses = PredictedPoses(
         cameras,
         method,

@@ -28,6 +28,8 @@ import torch
 import torch.nn.functional as F
 
 from ..cameras import crop_resize_intrinsics
+from ..data.crops import crop_resize, resize_frame, square_box
+from ..evaluation.problems import DEFAULT_CROP_SIZE
 from .photos import Photo
 
 __all__ = ["MethodViews", "centred_square", "working_intrinsics", "method_views"]
@@ -84,8 +86,6 @@ def _crops(
     size: int,
     masks: Sequence[np.ndarray] | None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    from ..data.crops import crop_resize, square_box
-
     images, out_K = [], []
     for i, (photo, K) in enumerate(zip(photos, Ks, strict=True)):
         if masks is None:
@@ -100,8 +100,6 @@ def _crops(
 def _full_frames(
     photos: Sequence[Photo], Ks: Sequence[torch.Tensor], size: int | None
 ) -> tuple[torch.Tensor, torch.Tensor, list[str]]:
-    from ..data.crops import resize_frame
-
     images, out_K = [], []
     for photo, K in zip(photos, Ks, strict=True):
         img = _float_image(photo)
@@ -136,8 +134,6 @@ def method_views(
         K: each photo's ``(3, 3)`` intrinsics as stored (before any downscale).
         masks: one foreground mask per photo on the grid of ``photo.pixels``, or ``None``.
     """
-    from ..evaluation.problems import DEFAULT_CROP_SIZE
-
     Ks = [working_intrinsics(p, k) for p, k in zip(photos, K, strict=True)]
     if not method.needs_images:
         images, Kc = _crops(photos, Ks, method.image_size or DEFAULT_CROP_SIZE, None)

@@ -10,6 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from ..baselines import registry
+from ..evaluation.run import recorded_checkpoint
+from ..files import recorded_path
 
 # = sparsepose_lite.model.inference.SHIPPED_CHECKPOINT (spelled out: no torch import for --help)
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
@@ -167,3 +169,14 @@ def check_checkpoint(path: str | os.PathLike) -> Path:
             "(about 10 CPU minutes) and pass `--checkpoint runs/quick/model.pt`"
         )
     return path
+
+
+def recorded_plan(plan: Plan, out: str | os.PathLike) -> Plan:
+    """``plan`` as ``out``'s files record it: the test root and the checkpoint relative to
+    ``out``, a shipped checkpoint by its name
+    (:func:`~sparsepose_lite.evaluation.run.recorded_checkpoint`)."""
+    return replace(
+        plan,
+        data=recorded_path(plan.data, out),
+        checkpoint=recorded_checkpoint(plan.checkpoint, out),
+    )

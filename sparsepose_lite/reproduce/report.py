@@ -10,16 +10,19 @@ import time
 from pathlib import Path
 from typing import Any
 
+import torch
+
+from .. import __version__
 from ..baselines import registry
-from .plan import Plan
-from .run import recorded_plan
+from ..evaluation.reports import markdown_tables
+from ..figures import CAPTIONS, FIGURES, read_metrics_csv, timing_rows
+from ..files import atomic_write_text, read_json, sha256_file
+from ..model.inference import load_model
+from .plan import Plan, recorded_plan
 
 
 def machine_info() -> dict[str, Any]:
     """CPU, cores, torch threads, versions, GPU: the conditions of every timing."""
-    import torch
-
-    from .. import __version__
 
     cpu = platform.processor() or ""
     try:
@@ -123,8 +126,6 @@ def write_report(
     generated: dict,
 ) -> Path:
     """``out/REPORT.md``: plan, command, machine, tables, figures, targets, timings."""
-    from ..files import atomic_write_text
-
     commit = _git_commit()
     lines = [
         "# sparsepose-lite: reproduction report",
@@ -153,8 +154,6 @@ def write_report(
 
 
 def _checkpoint_line(ckpt: Path) -> str:
-    from ..files import sha256_file
-
     if not ckpt.is_file():
         return "- checkpoint: not used"
     return f"- checkpoint sha256: `{sha256_file(ckpt)[:16]}`" + _model_line(ckpt)
@@ -162,10 +161,6 @@ def _checkpoint_line(ckpt: Path) -> str:
 
 def _results_lines(out: Path, figures: dict[str, Any], stages: dict[str, float]) -> list[str]:
     """The evaluation's tables, the targets checked, and the timings."""
-    from ..evaluation.reports import markdown_tables
-    from ..figures import read_metrics_csv, timing_rows
-    from ..files import read_json
-
     summary = read_json(out / "eval" / "summary.json")
     C_t, timing = timing_rows(read_metrics_csv(out / "eval" / "metrics.csv"))
     tables = markdown_tables(summary).split("\n", 3)[-1]  # drop its title and data line
@@ -195,8 +190,6 @@ def _results_lines(out: Path, figures: dict[str, Any], stages: dict[str, float])
 
 def _figure_lines(out: Path, figures: dict[str, Any]) -> list[str]:
     """Each figure written (its PNG linked, its caption), then what was not made."""
-    from ..figures import CAPTIONS, FIGURES
-
     lines = ["## Figures", ""]
     for name in FIGURES:
         paths = figures["written"].get(name)
@@ -235,8 +228,6 @@ def _ablation_lines(ablations: dict | None) -> list[str]:
 
 def _model_line(path: Path) -> str:
     try:
-        from ..model.inference import load_model
-
         c = load_model(path).cfg
     except (ValueError, FileNotFoundError) as err:
         return f" (not loadable: {err})"

@@ -11,35 +11,28 @@ from pathlib import Path
 from typing import Any
 
 from .._checks import load_torch_file
-from ..files import atomic_write_text
-from .plan import DEFAULT_OUT, Plan, check_checkpoint
+from ..baselines import method_info, usable_methods
+from ..baselines.base import without_search_methods
+from ..data.generate import generate
+from ..evaluation import evaluate
+from ..figures import ABLATIONS, make_figures
+from ..files import atomic_write_text, read_json
+from ..nvs.fit import FitSettings
+from ..nvs.run import GROUND_TRUTH, novel_views
+from ..train import RunConfig, get_run_preset, train
+from .plan import DEFAULT_OUT, Plan, check_checkpoint, recorded_plan
+from .report import machine_info, write_report
 
 
 def without_absent_stages(plan: Plan) -> Plan:
     """``plan`` without the search methods when its checkpoint has no search stage (each
     skipped one noted in ``plan.not_installed`` and printed)."""
-    from ..baselines.base import without_search_methods
-
     methods, why = without_search_methods(plan.methods, plan.checkpoint)
     if why is None:
         return plan
     print(f"reproduce: skipped: {why}", flush=True)
     dropped = ", ".join(m for m in plan.methods if m not in methods)
     return replace(plan, methods=methods, not_installed={**plan.not_installed, dropped: why})
-
-
-def recorded_plan(plan: Plan, out: str | os.PathLike) -> Plan:
-    """``plan`` as ``out``'s files record it: the test root and the checkpoint relative to
-    ``out``, a shipped checkpoint by its name
-    (:func:`~sparsepose_lite.evaluation.run.recorded_checkpoint`)."""
-    from ..evaluation.run import recorded_checkpoint
-    from ..files import recorded_path
-
-    return replace(
-        plan,
-        data=recorded_path(plan.data, out),
-        checkpoint=recorded_checkpoint(plan.checkpoint, out),
-    )
 
 
 def ensure_test_set(plan: Plan, progress: bool = True) -> dict[str, Any]:
@@ -49,9 +42,6 @@ def ensure_test_set(plan: Plan, progress: bool = True) -> dict[str, Any]:
     Returns:
         ``{"generated": sequences written now, "seconds"}``.
     """
-    from ..data.generate import generate
-    from ..files import read_json
-
     root = Path(plan.data)
     settings = dict(plan.generate)
     manifest = root / "generate_test.json"
@@ -80,8 +70,6 @@ def base_run_config(checkpoint: str | os.PathLike):
     """The :class:`~sparsepose_lite.train.RunConfig` the checkpoint was trained with, or the
     ``quick`` preset (with a note) when the checkpoint does not carry a readable one."""
 
-    from ..train import RunConfig, get_run_preset
-
     ckpt = load_torch_file(checkpoint, what="sparsepose-lite checkpoint")
     text = ckpt.get("run_config") if isinstance(ckpt, dict) else None
     if text:
@@ -96,10 +84,6 @@ def base_run_config(checkpoint: str | os.PathLike):
 def run_ablations(plan: Plan, out: Path, progress: bool = True) -> dict[str, Any]:
     """Train (or resume) and evaluate every ablation of :data:`~sparsepose_lite.figures.
     ABLATIONS` into ``out/ablations/NAME`` (the run itself in ``NAME/run``)."""
-    from ..evaluation import evaluate
-    from ..figures import ABLATIONS
-    from ..train import train
-
     base, source = base_run_config(plan.checkpoint)
     weights = base.model_overrides.get("encoder_weights")
     if weights and not Path(weights).is_file():
@@ -153,9 +137,6 @@ def run_ablations(plan: Plan, out: Path, progress: bool = True) -> dict[str, Any
 def run_novel_views(plan: Plan, out: Path, progress: bool = True) -> list[dict]:
     """``sparsepose-lite nvs`` into ``out/nvs``: ``gt`` and the plan's methods but ``random``
     (which never looks at the images), at ``plan.nvs_views``."""
-    from ..nvs.fit import FitSettings
-    from ..nvs.run import GROUND_TRUTH, novel_views
-
     methods = [GROUND_TRUTH] + [m for m in plan.methods if m != "random"]
     return novel_views(
         plan.data,
@@ -167,6 +148,47 @@ def run_novel_views(plan: Plan, out: Path, progress: bool = True) -> list[dict]:
         categories=plan.categories,
         settings=FitSettings(steps=plan.nvs_steps),
         seed=plan.seed,
+        progress=progress,
+    )
+
+
+def runnable_plan(plan: Plan) -> Plan:
+    """``plan`` with only the methods this install can run (each skipped one noted in
+    ``plan.not_installed`` and printed), its checkpoint checked where a method or the
+    ablations need it.
+
+    Raises:
+        FileNotFoundError: the checkpoint is missing (the message says how to get one).
+        ValueError: an unknown method, or none of the methods is installed.
+    """
+    methods, not_installed = usable_methods(plan.methods)
+    for why in not_installed.values():
+        print(f"reproduce: skipped: {why}", flush=True)
+    if not methods:
+        raise ValueError(f"none of the methods {plan.methods} can run in this install")
+    plan = replace(plan, methods=methods, not_installed={**plan.not_installed, **not_installed})
+    if any(method_info(m).needs_checkpoint for m in plan.methods) or plan.ablations:
+        check_checkpoint(plan.checkpoint)
+        plan = without_absent_stages(plan)
+    return plan
+
+
+def plan_figures(plan: Plan, out: Path, progress: bool = True) -> dict[str, Any]:
+    """The figures of ``out/eval`` (and ``out/ablations``) into ``out/figures``
+    (:func:`sparsepose_lite.figures.make_figures`, which says what it returns)."""
+    learned = [m for m in plan.methods if method_info(m).needs_checkpoint]
+    pose_methods = [m for m in plan.methods if m != "random"]
+    return make_figures(
+        out / "eval",
+        out / "figures",
+        checkpoint=plan.checkpoint if learned else None,
+        data=plan.data,
+        ablations=out / "ablations",
+        pose_methods=pose_methods,
+        pose_views=plan.pose_views,
+        pose_sequences=plan.pose_sequences,
+        steps_views=plan.steps_views,
+        steps_sequences=plan.steps_sequences,
         progress=progress,
     )
 
@@ -184,21 +206,8 @@ def reproduce(
         FileNotFoundError: the checkpoint is missing (the message says how to get one).
         ValueError: an unknown method, or none of the methods is installed.
     """
-    from ..baselines import method_info, usable_methods
-    from ..evaluation import evaluate
-    from ..figures import make_figures
-    from .report import machine_info, write_report
-
     out = Path(out)
-    methods, not_installed = usable_methods(plan.methods)
-    for why in not_installed.values():
-        print(f"reproduce: skipped: {why}", flush=True)
-    if not methods:
-        raise ValueError(f"none of the methods {plan.methods} can run in this install")
-    plan = replace(plan, methods=methods, not_installed={**plan.not_installed, **not_installed})
-    if any(method_info(m).needs_checkpoint for m in plan.methods) or plan.ablations:
-        check_checkpoint(plan.checkpoint)
-        plan = without_absent_stages(plan)
+    plan = runnable_plan(plan)
     command = command or "reproduce " + plan.mode
     print(f"reproduce: plan\n{plan.describe()}", flush=True)
     out.mkdir(parents=True, exist_ok=True)
@@ -235,21 +244,7 @@ def reproduce(
         stages["novel views"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    learned = [m for m in plan.methods if method_info(m).needs_checkpoint]
-    pose_methods = [m for m in plan.methods if m != "random"]
-    figs = make_figures(
-        out / "eval",
-        out / "figures",
-        checkpoint=plan.checkpoint if learned else None,
-        data=plan.data,
-        ablations=out / "ablations",
-        pose_methods=pose_methods,
-        pose_views=plan.pose_views,
-        pose_sequences=plan.pose_sequences,
-        steps_views=plan.steps_views,
-        steps_sequences=plan.steps_sequences,
-        progress=progress,
-    )
+    figs = plan_figures(plan, out, progress=progress)
     stages["figures"] = time.perf_counter() - t0
     stages["total"] = time.perf_counter() - t_all
     report = write_report(out, plan, command, machine_info(), stages, figs, ablations, generated)

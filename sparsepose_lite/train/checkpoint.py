@@ -9,8 +9,13 @@ import random
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import torch
+
 from .._checks import load_torch_file
 from ..files import atomic_torch_save, atomic_write_text
+from ..model.config import CHECKPOINT_VERSION, config_differences
+from ..model.inference import checkpoint_config, save_model
 from .config import RunConfig
 
 CHECKPOINT = "checkpoint.pt"
@@ -21,9 +26,6 @@ CONFIG = "config.json"
 def rng_state() -> dict[str, Any]:
     """The global RNG states (torch, Python, NumPy, CUDA when present) as tensors and ints, so
     that the checkpoint loads with ``weights_only=True``."""
-    import numpy as np
-    import torch
-
     state = {
         "torch": torch.get_rng_state(),
         "python": list(random.getstate()[1]),
@@ -38,9 +40,6 @@ def rng_state() -> dict[str, Any]:
 
 def set_rng_state(state: dict[str, Any]) -> None:
     """Restore what :func:`rng_state` returned."""
-    import numpy as np
-    import torch
-
     torch.set_rng_state(state["torch"])
     random.setstate((3, tuple(int(x) for x in state["python"]), state["python_pos"]))
     np.random.set_state(
@@ -118,9 +117,6 @@ class Checkpointer:
 
     def _check_model_config(self, state: dict[str, Any]) -> None:
         """Refuse a checkpoint whose stored model config is not this run's model's."""
-        from ..model.config import config_differences
-        from ..model.inference import checkpoint_config
-
         stored = checkpoint_config(state, self.path)
         if stored.search is not None:
             raise ValueError(
@@ -138,8 +134,6 @@ class Checkpointer:
         """Write ``checkpoint.pt`` and ``model.pt`` (atomically; main process only)."""
         if not self.is_main:
             return
-        from ..model.config import CHECKPOINT_VERSION
-        from ..model.inference import save_model
 
         run_config = json.dumps(self.cfg.to_dict())
         state = {

@@ -6,6 +6,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import torch
+
+from ..data import co3d
+from ..data.dataset import CO3DDataset, OnTheFlyDataset, collate
 from .config import RunConfig
 
 
@@ -13,8 +17,6 @@ def training_dataset(cfg: RunConfig, window, rank: int = 0):
     """The training sequences of ``cfg.data`` (the on-the-fly world's train categories, or the
     train-split sequences of a CO3D-format root), C views each, drawn from ``window`` (a
     curriculum stage's frame window); rank ``rank`` of a distributed run draws its own."""
-    from ..data.dataset import CO3DDataset, OnTheFlyDataset
-
     if cfg.data == "on-the-fly":
         return OnTheFlyDataset(
             split="train",
@@ -48,8 +50,6 @@ def train_categories(root: str, subset: str) -> list[str]:
             ``--data-subset``).
         ValueError: no category has a train split (a root of the test split alone).
     """
-    from ..data import co3d
-
     cats = []
     for c in co3d.list_categories(root):
         path = Path(root) / c / co3d.SET_LISTS_DIR / f"set_lists_{subset}.json"
@@ -98,9 +98,6 @@ def epoch_loader(cfg: RunConfig, ds, step: int, steps_per_epoch: int, rank: int 
     The epoch's order is a permutation seeded by ``(cfg.seed, epoch, rank)``; the loader starts
     at the batch of ``step`` within it.
     """
-    import torch
-
-    from ..data.dataset import collate
 
     epoch, offset = divmod(step, steps_per_epoch)
     ds.set_epoch(epoch)
@@ -120,6 +117,4 @@ def epoch_loader(cfg: RunConfig, ds, step: int, steps_per_epoch: int, rank: int 
 
 
 def _worker_init(worker_id: int) -> None:
-    import torch
-
     torch.set_num_threads(1)

@@ -9,7 +9,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+import torch
+import torch.distributed as dist
+from tqdm import tqdm
+
+from ..data.dataset import to_model_batch
 from ..files import append_csv
+from ..model.start_poses import perturb_poses
 from .config import RunConfig, frame_window_at, widest_window, window_label
 from .data import epoch_loader, training_dataset
 from .monitor import evaluate_model, plot_learning_curve
@@ -44,9 +50,6 @@ def train(
     An interruption (``KeyboardInterrupt``) saves a checkpoint of the last finished step, then
     propagates.
     """
-    import torch.distributed as dist
-    from tqdm import tqdm
-
     run = prepare_run(cfg, out_dir, device, resume)
     bar = tqdm(
         total=cfg.steps,
@@ -105,16 +108,11 @@ def _train_step(run: Run, sample: dict[str, Any]):
         NonFiniteLossError: the loss is NaN or infinite (nothing is updated; the batch's
             sequences are named).
     """
-    import torch
-
-    from ..data.dataset import to_model_batch
 
     t0 = time.perf_counter()
     batch = to_model_batch(sample, run.device)
     start = None
     if run.cfg.refine_start == "perturbed":
-        from ..model.start_poses import perturb_poses
-
         start = perturb_poses(
             batch["R"], batch["t"], batch["mask"], run.cfg.start_rot_deg, run.cfg.start_trans,
             run.point_gen,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..evaluation.heldout import heldout_metrics
 from ..files import atomic_write_bytes, read_csv
 from .config import RunConfig
 
@@ -32,8 +33,6 @@ def evaluate_model(
     consecutive orbit frames (how a curriculum's current stage is scored; ``None``: the whole
     orbit).
     """
-    from ..evaluation.heldout import heldout_metrics
-
     return heldout_metrics(
         model,
         tuple(views or cfg.eval_views),

@@ -4,12 +4,21 @@ the step the run starts from (0, or the checkpoint's with ``resume``)."""
 
 from __future__ import annotations
 
+import importlib
 import os
 import random
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import torch
+import torch.distributed as dist
+
+from ..model import SparsePose
+from ..model.config import TRAINING_FIELDS, SparsePoseConfig, config_differences, get_preset
+from ..model.inference import load_model
+from ..model.pipeline import split_config
 from .checkpoint import Checkpointer
 from .config import RunConfig, frame_window_at
 from .data import describe, training_dataset
@@ -46,9 +55,6 @@ class Processes:
 def init_device(device: str, procs: Processes):
     """The ``torch.device`` of this process; joins the process group when distributed
     (``nccl`` on CUDA, ``gloo`` on a CPU; under torchrun ``cuda`` is ``cuda:LOCAL_RANK``)."""
-    import torch
-    import torch.distributed as dist
-
     if device == "cuda" and not torch.cuda.is_available():
         raise ValueError("--device cuda: no CUDA device is available (use --device cpu)")
     if procs.distributed:
@@ -66,10 +72,6 @@ def model_config(cfg: RunConfig):
     :func:`~sparsepose_lite.model.pipeline.split_config`, so that an older run's config.json
     still reads; then ``from_dict``, which validates them and turns JSON lists back into
     tuples)."""
-    import importlib
-
-    from ..model.config import SparsePoseConfig, get_preset
-    from ..model.pipeline import split_config
 
     preset = get_preset(cfg.model_preset).to_dict()
     fields, search = split_config({**preset, "image_size": cfg.image_size, **cfg.model_overrides})
@@ -93,9 +95,6 @@ def model_config(cfg: RunConfig):
 def _load_init_weights(model, cfg: RunConfig) -> None:
     """``cfg.init_from``'s weights into ``model``; its config may differ only in the training
     fields."""
-    from ..model.config import TRAINING_FIELDS, config_differences
-    from ..model.inference import load_model
-
     start = load_model(cfg.init_from)
     diff = {
         k: v
@@ -127,10 +126,6 @@ def build_model(cfg: RunConfig, resume: bool):
     """The run's model, initialised from ``cfg.seed`` (or ``cfg.init_from`` on a new run), with
     the parts outside ``cfg.train_only`` frozen. The seeds are set here, so that every draw of
     the run follows from ``cfg.seed``."""
-    import numpy as np
-    import torch
-
-    from ..model import SparsePose
 
     model_cfg = model_config(cfg)
     torch.manual_seed(cfg.seed)
@@ -184,8 +179,6 @@ def prepare_run(cfg: RunConfig, out_dir: str | Path, device: str, resume: bool) 
     folder (refused if it already holds a run) or the resumed state of ``out_dir``. Training
     data that cannot fill a batch is refused before the folder is written; the main process
     prints what the run trains on."""
-    import torch
-
     procs = Processes.from_environment()
     dev = init_device(device, procs)
     out = Path(out_dir)

@@ -22,8 +22,17 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import torch
+from tqdm import tqdm
+
 from .._checks import load_torch_file
+from ..data.views import view_batch
 from ..files import append_csv, atomic_torch_save, atomic_write_text
+from ..model.inference import load_model, save_model
+from ..model.pipeline import PosePipeline, split_config
+from ..search.stage import GroundYawSearch, SearchConfig
+from ..search.view_head import view_head_loss, view_targets
+from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
 
 __all__ = ["ViewHeadConfig", "train_view_head", "view_head_metrics"]
 
@@ -52,11 +61,6 @@ class ViewHeadConfig:
 def view_head_metrics(head, sequences: int = 64, seed: int = 5_000) -> dict[str, float]:
     """Held-out medians of ``head`` on 2 frames each of ``sequences`` new sequences of the
     held-out categories: ``up_deg``, ``foot_px64``, ``depth_rel``, ``mask_iou``."""
-    import torch
-
-    from ..data.views import view_batch
-    from ..search.view_head import view_targets
-    from ..world import TEST_CATEGORIES
 
     b = view_batch(TEST_CATEGORIES, head.image_size, sequences, 2, seed=seed, step=0)
     y = view_targets(b["K"], b["R"], b["t"], b["ground_z"])
@@ -80,10 +84,6 @@ def view_head_metrics(head, sequences: int = 64, seed: int = 5_000) -> dict[str,
 
 def _with_search(init_from: str | Path, search: dict):
     """The ``init_from`` pipeline with a search stage (its own head kept if it has one)."""
-    from ..model.inference import load_model
-    from ..model.pipeline import PosePipeline, split_config
-    from ..search.stage import GroundYawSearch, SearchConfig
-
     search = SearchConfig.from_dict(split_config({}, dict(search))[1])
     start = load_model(init_from)
     if start.search is not None:
@@ -100,12 +100,6 @@ def train_view_head(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Train the view head (module docstring); return ``step``, ``train_seconds``, ``last_eval``."""
-    import torch
-    from tqdm import tqdm
-
-    from ..data.views import view_batch
-    from ..search.view_head import view_head_loss, view_targets
-    from ..world import TRAIN_CATEGORIES
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -183,8 +177,6 @@ def _start(cfg: ViewHeadConfig, out: Path, resume: bool, head, opt) -> tuple[int
 
 def _save(cfg: ViewHeadConfig, out: Path, model, opt, step: int, seconds: float) -> None:
     """``checkpoint.pt`` (to resume) and ``model.pt`` (the whole model), atomically."""
-    from ..model.inference import save_model
-
     state = {
         "config": json.dumps(cfg.to_dict()),
         "head": model.search.head.state_dict(),

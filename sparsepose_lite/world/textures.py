@@ -22,8 +22,10 @@ import functools
 import warnings
 
 import numpy as np
+import skimage.data
 import torch
 import torch.nn.functional as F
+from skimage.transform import resize
 
 __all__ = [
     "TRAIN_PHOTOS",
@@ -178,8 +180,6 @@ def _pattern(name: str, size: int, seed: int) -> np.ndarray:
 
 
 def _square(img: np.ndarray, size: int) -> np.ndarray:
-    from skimage.transform import resize
-
     h, w = img.shape[:2]
     s = min(h, w)
     y0, x0 = (h - s) // 2, (w - s) // 2
@@ -189,8 +189,6 @@ def _square(img: np.ndarray, size: int) -> np.ndarray:
 
 def _photo(name: str, size: int, seed: int) -> np.ndarray:
     """A scikit-image photograph as ``(size, size, 3)`` in [0, 1], grayscale ones colourized."""
-    import skimage.data
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         img = getattr(skimage.data, name)()
