@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import importlib.util
 
+from .baselines import OPTIONAL_LIBRARIES
+
 CONVENTIONS = """\
 Cameras   OpenCV, world-to-camera, column vectors: x_cam = R @ x_world + t;
           pixel u ~ K @ x_cam; +x right, +y down, +z forward; centre c = -R^T t.
@@ -25,7 +27,6 @@ def main(args: argparse.Namespace) -> int:
     if not args.conventions:
         import torch
 
-        from .baselines import OPTIONAL_LIBRARIES
         from .model.inference import SHIPPED_CHECKPOINT
 
         print(f"sparsepose-lite {sparsepose_lite.__version__}")

@@ -15,6 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..data.co3d import load_image
+from ..files import read_json
+
 
 class FrameSource:
     """Full frames of a CO3D-format root at a requested size.
@@ -25,8 +28,6 @@ class FrameSource:
     """
 
     def __init__(self, root: str | Path) -> None:
-        from ..files import read_json
-
         self.root = Path(root)
         self.manifest = None
         for split in ("test", "train"):
@@ -93,7 +94,6 @@ class FrameSource:
         """The stored frames, the shorter side resized to ``size`` (``None``: as stored)."""
         import torch
 
-        from ..data.co3d import load_image
         from ..data.crops import resize_frame
 
         images, Ks = [], []

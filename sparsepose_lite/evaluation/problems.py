@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..data import co3d
 from .frames import FrameSource
 
 #: Side of the crops given to methods that ignore the pixels, and of every case's sample.
@@ -84,8 +85,6 @@ class EvaluationProblems:
     def __init__(
         self, root: str | Path, categories: list[str] | None = None, seed: int = 0
     ) -> None:
-        from ..data import co3d
-
         self.root = Path(root)
         self.categories = list(categories) if categories else co3d.list_categories(self.root)
         self.seed = int(seed)

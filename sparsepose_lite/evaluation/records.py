@@ -20,6 +20,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ..files import read_jsonl
+
 #: The records' file name in an ``evaluate`` output folder.
 RECORDS = "records.jsonl"
 
@@ -64,8 +66,6 @@ def scored_record(head: dict[str, Any], R, t, registered, sample: dict[str, Any]
 def latest_records(path: str | os.PathLike) -> list[dict[str, Any]]:
     """The records ``metrics.csv`` was made from: the last one per (method, C, sequence), as
     ``evaluate`` keeps them (a rerun with another checkpoint replaces the learned ones)."""
-    from ..files import read_jsonl
-
     latest: dict[tuple, dict] = {}
     for r in read_jsonl(Path(path)):
         latest[record_key(r)] = r

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..files import atomic_write_text, write_csv, write_json
 from ..metrics import METRIC_KEYS
 
 #: The columns of ``metrics.csv``: one row per (method, C, category), means over its sequences.
@@ -76,8 +77,6 @@ def write_reports(records: Sequence[dict], out: Path, summary: dict[str, Any]) -
     Returns:
         ``summary`` with ``results`` (:func:`summarise`), as written to ``summary.json``.
     """
-    from ..files import atomic_write_text, write_csv, write_json
-
     results, rows = summarise(records, summary["methods"], summary["views"])
     summary = {**summary, "results": results}
     write_csv(out / "metrics.csv", rows, CSV_COLUMNS)

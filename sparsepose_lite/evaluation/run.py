@@ -17,6 +17,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..data import co3d
+from ..files import append_jsonl, check_resume_manifest, read_jsonl, recorded_path, sha256_file
 from .problems import EvaluationCase, EvaluationProblems
 from .records import RECORDS, record_key, scored_record
 
@@ -35,7 +37,6 @@ def resolve_checkpoint(methods: Sequence[str], checkpoint: str | os.PathLike | N
         FileNotFoundError: ``checkpoint`` (or the shipped checkpoint) is missing.
     """
     from ..baselines import method_info
-    from ..files import sha256_file
 
     if not any(method_info(m).needs_checkpoint for m in methods):
         return None
@@ -58,7 +59,6 @@ def recorded_checkpoint(path: str | os.PathLike, folder: str | os.PathLike) -> s
     """How the files in ``folder`` name the checkpoint ``path``: a checkpoint the package ships
     as ``package:NAME`` (wherever the package is installed), another by
     :func:`~sparsepose_lite.files.recorded_path` (relative to ``folder``)."""
-    from ..files import recorded_path
     from ..model.inference import SHIPPED_CHECKPOINT
 
     path = Path(path)
@@ -92,8 +92,6 @@ def _check_views_fit(path: str, views: Sequence[int]) -> None:
 
 def root_categories(root: Path, categories: Sequence[str] | None) -> list[str]:
     """``categories`` (default: all of the root's), each checked to be in the root."""
-    from ..data import co3d
-
     available = co3d.list_categories(root)
     cats = list(categories) if categories else available
     missing = [c for c in cats if c not in available]
@@ -184,8 +182,6 @@ def run_tasks(
     appending it to ``records`` as it finishes and adding it to ``done``, under a tqdm bar of
     ``total`` records (those not in ``tasks`` count as finished)."""
     from tqdm import tqdm
-
-    from ..files import append_jsonl
 
     with tqdm(
         total=total, initial=total - len(tasks), unit=unit, desc=desc, disable=not progress,
@@ -281,7 +277,6 @@ def evaluate(
         root's evaluated categories are), ``checkpoint`` and ``results``.
     """
     from ..baselines import get_method, method_info
-    from ..files import check_resume_manifest, read_jsonl, recorded_path
     from .reports import write_reports
 
     root, out = Path(data), Path(out)

@@ -16,6 +16,7 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 from ..baselines.registry import method_label
+from ..files import number, read_csv
 from .curves import add_notes, line_styles
 from .files import DPI
 
@@ -123,8 +124,6 @@ def accuracy_by_angle(
 def read_angles_csv(path) -> list[dict[str, Any]]:
     """The rows of an ``angles.csv`` (what :func:`accuracy_by_angle` returned, as
     :func:`sparsepose_lite.files.write_csv` wrote it); numbers as int or float."""
-    from ..files import number, read_csv
-
     return read_csv(path, {"method": str, "angle": str}, default=number)
 
 

@@ -10,9 +10,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..evaluation.records import RECORDS, latest_records, record_key
 from ..files import (
     atomic_write_text,
+    read_json,
     read_jsonl,
+    sha256_file,
     write_csv,
     write_json,
     write_jsonl,
@@ -90,7 +93,6 @@ def stored_poses(results: Path, ckpt_sha: str | None) -> dict[tuple, dict]:
     """``evaluate``'s records that hold poses, by ``(method, views, category, sequence)``; a
     learned method's only if made with the checkpoint ``ckpt_sha``."""
     from ..baselines import method_info
-    from ..evaluation.records import RECORDS, record_key
 
     out = {}
     for r in read_jsonl(Path(results) / RECORDS):
@@ -123,8 +125,6 @@ class _Run:
     checkpoint_sha: str | None = None
 
     def __post_init__(self) -> None:
-        from ..files import read_json, sha256_file
-
         if (self.out / CACHE_KEYS).is_file():
             self.cache_keys = read_json(self.out / CACHE_KEYS)
         if self.checkpoint is not None:
@@ -340,8 +340,6 @@ def _lstm_steps_figure(
 
 def _angles_figure(run: _Run) -> None:
     """``angles``, from the poses and ground truth that the records hold."""
-    from ..evaluation.records import RECORDS, latest_records
-
     path = run.results / RECORDS
     records = latest_records(path) if path.is_file() else []
     records = [r for r in records if r["method"] in run.evaluated]

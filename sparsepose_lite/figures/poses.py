@@ -11,6 +11,9 @@ from collections.abc import Sequence
 from types import SimpleNamespace
 from typing import Any
 
+from ..evaluation.problems import EvaluationProblems
+from ..files import number, read_csv
+
 LSTM_STEPS = (0, 1, 2, 5, 10, 20, 50)
 
 
@@ -43,7 +46,6 @@ def compute_pose_examples(
     from tqdm import tqdm
 
     from ..baselines import get_method
-    from ..evaluation.problems import EvaluationProblems
 
     stored = stored or {}
     models: dict[str, Any] = {}
@@ -121,7 +123,6 @@ def lstm_steps_poses(
     """
     from tqdm import tqdm
 
-    from ..evaluation.problems import EvaluationProblems
     from ..model.inference import load_model, predict_poses
 
     model = load_model(checkpoint)
@@ -185,6 +186,4 @@ def lstm_steps_records(
 def read_lstm_steps_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
     """The rows of a ``lstm_steps.csv`` (what :func:`lstm_steps_records` returned, as
     :func:`sparsepose_lite.files.write_csv` wrote it); numbers as int or float."""
-    from ..files import number, read_csv
-
     return read_csv(path, {"category": str, "sequence": str, "method": str}, default=number)

@@ -11,6 +11,7 @@ from typing import Any
 
 from ..baselines import registry
 from ..evaluation.run import recorded_checkpoint
+from ..figures import evenly_spread
 from ..files import recorded_path
 
 # = sparsepose_lite.model.inference.SHIPPED_CHECKPOINT (spelled out: no torch import for --help)
@@ -130,7 +131,6 @@ def make_plan(
     """
     if mode not in ("quick", "full"):
         raise ValueError(f"mode must be 'quick' or 'full', got {mode!r}")
-    from ..figures import evenly_spread
 
     base = dict(
         mode=mode,

@@ -41,6 +41,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..files import atomic_torch_save
 
 ENCODER_VERSION = "sparsepose-lite-encoder/1"
@@ -77,7 +79,6 @@ def pretext_batch(step_seed: int, categories, cfg: PretrainConfig, n_seq: int) -
     The views of one sequence are consecutive and in a random order (pairs ``(i, i+1)`` of
     one sequence then have random baselines).
     """
-    import numpy as np
     import torch
 
     from ..data.crops import assemble_views, crop_nearest
