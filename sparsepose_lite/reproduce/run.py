@@ -10,6 +10,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
+from .. import train as training
 from .._checks import load_torch_file
 from ..baselines import method_info, usable_methods
 from ..baselines.base import without_search_methods
@@ -19,7 +20,7 @@ from ..figures import ABLATIONS, make_figures
 from ..files import atomic_write_text, read_json
 from ..nvs.fit import FitSettings
 from ..nvs.run import GROUND_TRUTH, novel_views
-from ..train import RunConfig, get_run_preset, train
+from ..train import RunConfig, get_run_preset
 from .plan import DEFAULT_OUT, Plan, check_checkpoint, recorded_plan
 from .report import machine_info, write_report
 
@@ -118,7 +119,9 @@ def run_ablations(plan: Plan, out: Path, progress: bool = True) -> dict[str, Any
         run_dir = out / "ablations" / name / "run"
         t0 = time.perf_counter()
         print(f"reproduce: ablation {label}: training {cfg.steps} steps in {run_dir}")
-        train(cfg, run_dir, resume=(run_dir / "checkpoint.pt").is_file(), progress=progress)
+        training.train(
+            cfg, run_dir, resume=(run_dir / "checkpoint.pt").is_file(), progress=progress
+        )
         evaluate(
             plan.data,
             ["sparsepose"],
