@@ -27,6 +27,7 @@ import torch
 
 from .._checks import NonFiniteValues
 from ..model.inference import load_model, predict_poses
+from ..model.searched_poses import search_poses
 from .base import NonFinitePoses, PoseMethod, PoseProblem, PoseResult
 
 
@@ -109,8 +110,6 @@ class _SearchMethod(PoseMethod):
     refine = True
 
     def __init__(self, checkpoint: str, seed: int = 0) -> None:
-        from ..model.searched_poses import search_poses
-
         self.model = load_model(checkpoint)
         if self.model.search is None:
             raise ValueError(
