@@ -304,3 +304,20 @@ def test_the_out_check_accepts_a_new_folder_a_resume_and_the_committed_results(t
     with pytest.raises(ValueError, match=r"holds 0.txt, 1.txt, 2.txt and 2 more, not written"):
         output_folder(run, WRITES, made_by=RECORD)
     assert output_folder(run, WRITES, made_by=RECORD, force=True) == run
+
+
+def test_help_and_argument_errors_answer_without_importing_torch():
+    code = (
+        "import sys\n"
+        "from sparsepose_lite.cli import main\n"
+        "for argv in (['--help'], ['evaluate', '--help'], ['train', '--views', 'x']):\n"
+        "    try:\n"
+        "        main(argv)\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print(sorted(m for m in ('torch', 'matplotlib') if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    ).stdout
+    assert out.strip().splitlines()[-1] == "[]", out

@@ -269,8 +269,9 @@ def predict_poses(
             :func:`load_model`) or a :class:`SparsePose`.
         images: ``(C, 3, H, W)`` tensor or array, or a list of C images of any sizes: arrays
             ``(3, H_i, W_i)`` / ``(H_i, W_i, 3)`` (grayscale ``(H_i, W_i)`` and
-            ``(1, H_i, W_i)`` are repeated to RGB), PIL images or image file paths (read as
-            RGB: grayscale repeated, an alpha channel dropped). uint8 is divided by 255; float
+            ``(1, H_i, W_i)`` are repeated to RGB), PIL images or image file paths (any mode
+            PIL reads, 16-bit too: :func:`~sparsepose_lite.data.encodings.rgb_float`; an alpha
+            channel dropped). uint8 is divided by 255; float
             images must hold values in [0, 1]: one past 1.5 (e.g. in 0..255) or below -0.5
             (normalized) is refused, values just outside [0, 1] (from resampling) are clamped.
         K: ``(C, 3, 3)`` (or one ``(3, 3)`` for all) pixel intrinsics of the given images.
@@ -294,17 +295,8 @@ def predict_poses(
             a missing or non-positive focal length.
         FileNotFoundError: an image path that does not exist.
     """
-    if isinstance(images, (torch.Tensor, np.ndarray)) and images.ndim == 4:
-        images = list(images)
-    if not isinstance(images, Sequence) or isinstance(images, (str, bytes)):
-        raise ValueError("images: expected a (C, 3, H, W) tensor or a list of images")
-    n = len(images)
-    if n < 2:
-        raise ValueError(f"need at least 2 images to estimate relative poses, got {n}")
-    if n > model.cfg.max_views:
-        raise ValueError(f"got {n} images; this model takes at most {model.cfg.max_views}")
-    K = _check_intrinsics(K, n)
-    loaded = [_as_image(img, i) for i, img in enumerate(images)]
+    loaded, K = _checked_inputs(images, K, model.cfg.max_views)
+    n = len(loaded)
     if search:
         return _searched(model, loaded, K, seed, return_steps)
     device = next(model.parameters()).device
@@ -327,6 +319,21 @@ def predict_poses(
         result["R_steps"] = out["R_steps"][:, 0].float().cpu()
         result["t_steps"] = out["t_steps"][:, 0].float().cpu()
     return result
+
+
+def _checked_inputs(images: Any, K: Any, max_views: int) -> tuple[list[torch.Tensor], torch.Tensor]:
+    """:func:`predict_poses`' images as ``(3, H_i, W_i)`` float tensors and ``K (C, 3, 3)``."""
+    if isinstance(images, (torch.Tensor, np.ndarray)) and images.ndim == 4:
+        images = list(images)
+    if not isinstance(images, Sequence) or isinstance(images, (str, bytes)):
+        raise ValueError("images: expected a (C, 3, H, W) tensor or a list of images")
+    n = len(images)
+    if n < 2:
+        raise ValueError(f"need at least 2 images to estimate relative poses, got {n}")
+    if n > max_views:
+        raise ValueError(f"got {n} images; this model takes at most {max_views}")
+    K = _check_intrinsics(K, n)
+    return [_as_image(img, i) for i, img in enumerate(images)], K
 
 
 def _searched(model: PosePipeline, frames: list, K: torch.Tensor, seed: int, return_steps: bool):
