@@ -117,3 +117,13 @@ def test_the_correspondence_probe_prints_its_table(capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0].startswith("NN within 2 px") and len(lines) == 8
     assert [line.split()[0] for line in lines[2:]] == ["shipped"] * 2 + ["random"] * 2 + ["rgb"] * 2
+
+
+def test_the_matching_loss_falls_when_features_agree_at_correspondences():
+    info_nce = driver("matching_features", "info_nce")
+    gen = torch.Generator().manual_seed(0)
+    fa = torch.randn(16, 8, 8, generator=gen)
+    ia = torch.arange(0, 32 * 32, 37)
+    uv = torch.stack([ia % 32, ia // 32], 1).float()  # each pixel's correspondence: itself
+    same, other = info_nce(fa, fa, ia, uv, 0.07), info_nce(fa, torch.randn(16, 8, 8), ia, uv, 0.07)
+    assert float(same) < float(other) and float(other) > 0.5 * math.log(32 * 32)

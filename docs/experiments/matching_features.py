@@ -119,7 +119,7 @@ def train(net: MatchNet, pool: list[dict], minutes: float, lr: float, queries: i
         opt.step()
         step += 1
         if step % 100 == 0:
-            print(f"step {step}: loss {float(loss):.3f}", flush=True)
+            print(f"step {step}: loss {float(loss.detach()):.3f}", flush=True)
     return step
 
 
