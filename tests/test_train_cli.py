@@ -185,15 +185,19 @@ def test_the_view_head_stage_refuses_the_pose_stages_options(tmp_path, capsys):
 # ----------------------------------------------------------------------------- resuming
 
 
-def test_resume_with_other_settings_is_refused_naming_them(tmp_path, monkeypatch, capsys):
+def _tiny_presets(monkeypatch) -> None:
+    """The preset's flags on a tiny model and schedule, so that a run takes seconds."""
     import sparsepose_lite.train.cli as train_cli
 
-    # the preset's flags on a tiny model and schedule, so that the run takes seconds
     monkeypatch.setattr(
         train_cli,
         "get_run_preset",
         lambda name, **kw: tiny_config(**{"steps": 1, "eval_every": 100, **kw}),
     )
+
+
+def test_resume_with_other_settings_is_refused_naming_them(tmp_path, monkeypatch, capsys):
+    _tiny_presets(monkeypatch)
     run = str(tmp_path / "run")
     argv = ["train", "--out", run, "--no-progress", "--lr", "0.002"]
     assert main(argv) == 0
@@ -216,13 +220,7 @@ def test_resume_with_other_settings_is_refused_naming_them(tmp_path, monkeypatch
 
 
 def test_resume_alone_continues_with_the_saved_settings(tmp_path, monkeypatch, capsys):
-    import sparsepose_lite.train.cli as train_cli
-
-    monkeypatch.setattr(
-        train_cli,
-        "get_run_preset",
-        lambda name, **kw: tiny_config(**{"steps": 1, "eval_every": 100, **kw}),
-    )
+    _tiny_presets(monkeypatch)
     run = str(tmp_path / "run")
     assert main(["train", "--out", run, "--no-progress", "--lr", "0.002", "--batch-size", "3"]) == 0
     first = (tmp_path / "run" / "config.json").read_bytes()
