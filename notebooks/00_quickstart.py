@@ -277,7 +277,10 @@ assert np.allclose(
 # * `07_shipped_model_and_synchronisation`: what the shipped model can and cannot do, and
 #   every view as the reference once;
 # * `08_reproducing_the_paper`: each of the paper's figures beside ours, what matches, what
-#   does not, and why.
+#   does not, and why;
+# * `09_ground_yaw_search`: the ground yaw search, the package's own first stage (not the
+#   paper's), built step by step, each of its priors switched off, and what breaks without a
+#   ground.
 #
 # And the commands (`sparsepose-lite --help` lists them all):
 #
