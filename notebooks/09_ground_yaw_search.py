@@ -239,8 +239,9 @@ assert max(abs(e) for e in true_errors.values()) <= 4
 # `offset_step = 0.04`), and keeps each shift's best (`pairwise_yaw_scores`).
 #
 # The stage's `forward` runs every step: the view head, the warps at every offset, the scores
-# of every ordered pair. To see the offsets' effect, run it with and without, on 16 sequences of the held-out categories, five frames of each drawn at random (C = 5,
-# 320 ordered pairs), and count the pairs whose best shift is within 10° of the truth.
+# of every ordered pair. To see the offsets' effect, run it with and without, on 16 sequences
+# of the held-out categories, five frames of each drawn at random (C = 5, 320 ordered pairs),
+# and count the pairs whose best shift is within 10° of the truth.
 
 
 # %%
@@ -301,6 +302,7 @@ assert pairs_ok["7 x 7 offsets"] > pairs_ok["no offsets"]
 # Compare it with the simplest reading of the same scores: each view's yaw from its own pair
 # with view 0, `T[0, j].argmax()`.
 
+
 # %%
 def yaw_errors(bins, yaw_deg):
     """Each non-reference view's yaw error in degrees, bins relative to view 0."""
@@ -327,7 +329,7 @@ pw_ok = torch.cat(readings["pairwise (from view 0)"]) < 15
 joint_ok = torch.cat(readings["joint"]) < 15
 fixed, broken = int((joint_ok & ~pw_ok).sum()), int((pw_ok & ~joint_ok).sum())
 print(f"the joint inference puts right {fixed} views that view 0's pair had wrong, "
-      f"and puts wrong {broken} that it had right")
+      f"and puts wrong {broken} that it had right")  # fmt: skip
 assert share_ok["joint"] >= share_ok["pairwise (from view 0)"] and fixed > broken
 
 # %% [markdown]
@@ -500,10 +502,12 @@ shipped_live = 100 * ablation["search (as shipped)"]["rra@15"]
 for name, m in ablation.items():
     live = 100 * m["rra@15"]
     print(f"{name:>44s}: live {live:5.1f}  log {log_rra15[name]:5.1f}  "
-          f"cost live {live - shipped_live:+6.1f}, log {log_rra15[name] - 72.9:+6.1f}")
+          f"cost live {live - shipped_live:+6.1f}, "
+          f"log {log_rra15[name] - log_rra15['search (as shipped)']:+6.1f}")  # fmt: skip
 # a proportion of p over n pairs has a standard error of about sqrt(p (1 - p) / n)
 se = 100 * math.sqrt(0.25 / n_pairs)
-print(f"live sample: {n_pairs} pairs, a standard error of at most {se:.0f} points")
+print(f"live sample: {n_pairs} pairs, a standard error of at most {se:.1f} points")
+assert abs(shipped_live - log_rra15["search (as shipped)"]) < 2 * se  # the same, within noise
 for name in log_rra15:
     if name != "search (as shipped)":
         assert 100 * ablation[name]["rra@15"] < shipped_live, name  # every prior carries weight
@@ -540,8 +544,9 @@ for background in ("world", "plain"):
         f = search(out["rgb"], out["K"])
         assert torch.allclose(f["agreement"], view_agreement(f["scores"], f["yaw_bins"]))
         m = camera_metrics(f["R"], f["t"], out["R"].double(), out["t"].double())
+        below = int((f["agreement"] < VIEW_AGREEMENT_FLOOR).sum())
         rows.append({"rra@15": m["rra@15"], "agreement": float(f["agreement"].mean()),
-                     "views below": int((f["agreement"] < VIEW_AGREEMENT_FLOOR).sum())})  # fmt: skip
+                     "views below": below})  # fmt: skip
     by_background[background] = rows
     print(f"{background:>5s}: RRA@15 per set {[round(100 * r['rra@15']) for r in rows]} %, "
           f"mean agreement {[round(r['agreement'], 2) for r in rows]}, "
