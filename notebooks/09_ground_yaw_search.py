@@ -170,22 +170,23 @@ for row, v in enumerate((a, b)):
                        extent=(0, 360, lo, hi))  # fmt: skip
     axs[row, 1].set_title(f"view {v}'s warp (NaN: invalid)", fontsize=9)
     axs[row, 1].set_ylabel("radius")
-aligned = np.roll(np.where(valid[a] > 0, warp[a], np.nan), -round(shift_true), axis=1)
-axs[0, 2].imshow(aligned, aspect="auto", cmap="gray", origin="lower", extent=(0, 360, lo, hi))
-axs[0, 2].set_title(f"view {a}'s warp shifted by the true yaw ({rel_yaw(yaw_true, a, b):.0f}°)",
-                    fontsize=9)  # fmt: skip
-axs[1, 2].imshow(np.where(valid[b] > 0, warp[b], np.nan), aspect="auto", cmap="gray",
-                 origin="lower", extent=(0, 360, lo, hi))  # fmt: skip
-axs[1, 2].set_title(f"view {b}'s warp, for comparison", fontsize=9)
+# the right column: view a's warp shifted by the true yaw, and view b's, where both are valid
+shifted_warp = torch.roll(warp[a], -round(shift_true), dims=-1)  # shifted[k] = warp_a[k + s]
+both = (torch.roll(valid[a], -round(shift_true), dims=-1) > 0) & (valid[b] > 0)
+for row, (img, label) in enumerate(((shifted_warp, f"view {a}'s warp shifted by the true yaw"),
+                                    (warp[b], f"view {b}'s warp"))):  # fmt: skip
+    axs[row, 2].imshow(np.where(both, img, np.nan), aspect="auto", cmap="gray", origin="lower",
+                       extent=(0, 360, lo, hi))  # fmt: skip
+    axs[row, 2].set_title(f"{label}, where both see the ground", fontsize=8)
 for ax in axs[:, 1:].ravel():
     ax.set_xlabel("polar angle (deg)")
 fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# Each view sees a band of angles (the ground in front of the camera); the gap in each band is
-# the object's own place. Shifted by the true yaw, view 0's band lands on the part of view 1's
-# band that both views see, and the ground texture matches there.
+# Each view sees the near rings all round and the far rings only in front of the camera; the
+# gaps are where the object hides the ground. Shifted by the true yaw, view 0's warp and view
+# 2's show the same texture wherever both views see the ground (the right column).
 
 # %% [markdown]
 # ## 2. The circular NCC over every yaw
