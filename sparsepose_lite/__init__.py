@@ -5,8 +5,9 @@ Layers (imports run downward only):
 * geometry (bottom): :mod:`sparsepose_lite.rotations`, :mod:`sparsepose_lite.cameras`,
   :mod:`sparsepose_lite.camera_conversions`, :mod:`sparsepose_lite.alignment`,
   :mod:`sparsepose_lite.encoding`, :mod:`sparsepose_lite.metrics` -- pure functions, no
-  ``nn.Module``; beside them the helpers :mod:`sparsepose_lite.files` (atomic writes, records)
-  and ``_checks`` (argument checks).
+  ``nn.Module``; beside them the helpers :mod:`sparsepose_lite.files` (atomic writes, records),
+  :mod:`sparsepose_lite.folders` (the commands' output folders) and ``_checks`` (argument
+  checks).
 * blocks: :mod:`sparsepose_lite.world` (synthetic scenes), :mod:`sparsepose_lite.data` (CO3D
   format, datasets, crops), :mod:`sparsepose_lite.search` (the ground yaw search's networks
   and solvers), :mod:`sparsepose_lite.model` (the two-stage network, its losses, inference).

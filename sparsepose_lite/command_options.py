@@ -60,7 +60,7 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
 
 def add_force_option(parser: argparse.ArgumentParser) -> None:
     """``--force``: write into an ``--out`` that holds files the command did not write
-    (:func:`sparsepose_lite._checks.output_folder`)."""
+    (:func:`sparsepose_lite.folders.output_folder`)."""
     parser.add_argument(
         "--force",
         action="store_true",

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import importlib.util
 
+import sparsepose_lite
+
 from .baselines import OPTIONAL_LIBRARIES
 
 CONVENTIONS = """\
@@ -22,7 +24,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    import sparsepose_lite
 
     if not args.conventions:
         import torch

@@ -215,7 +215,7 @@ def test_an_unwritable_out_is_one_line_naming_it_and_exit_2(command, case, tmp_p
 
 
 def test_the_out_check_names_the_problem(tmp_path):
-    from sparsepose_lite._checks import writable_folder
+    from sparsepose_lite.folders import writable_folder
 
     assert writable_folder(tmp_path / "new" / "run") == tmp_path / "new" / "run"
     assert not (tmp_path / "new").exists()  # it checks, it does not create
@@ -228,13 +228,13 @@ def test_the_out_check_names_the_problem(tmp_path):
 
 def test_the_out_check_refuses_a_folder_it_may_not_write(tmp_path, monkeypatch):
     # as root a read-only folder is writable, so the permission is denied by hand here
-    import sparsepose_lite._checks as checks
+    import sparsepose_lite.folders as folders
 
-    monkeypatch.setattr(checks.os, "access", lambda path, mode: Path(path) != tmp_path)
+    monkeypatch.setattr(folders.os, "access", lambda path, mode: Path(path) != tmp_path)
     with pytest.raises(ValueError, match=f"^--out {tmp_path}/run: {tmp_path} is not writable"):
-        checks.writable_folder(tmp_path / "run")
+        folders.writable_folder(tmp_path / "run")
     (tmp_path / "ok").mkdir()
-    assert checks.writable_folder(tmp_path / "ok" / "run") == tmp_path / "ok" / "run"
+    assert folders.writable_folder(tmp_path / "ok" / "run") == tmp_path / "ok" / "run"
 
 
 # ----------------------------------------------------------------------------- a folder of others
@@ -267,9 +267,9 @@ def test_an_out_holding_files_of_others_is_refused_unless_forced(command, tmp_pa
 
 
 def test_the_out_check_accepts_a_new_folder_a_resume_and_the_committed_results(tmp_path):
-    from sparsepose_lite._checks import output_folder
     from sparsepose_lite.evaluation.run import CONFIG as EVALUATE
     from sparsepose_lite.figures.make import WRITES as FIGURES
+    from sparsepose_lite.folders import output_folder
     from sparsepose_lite.nvs.run import CONFIG as NVS
     from sparsepose_lite.predict.exports import EXPORTS
     from sparsepose_lite.reproduce.plan import RECORD, WRITES

@@ -21,29 +21,16 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import torch
 
-from ..cameras import look_at
+from ..world.orbits import sample_orbit
 from .base import PoseMethod, PoseProblem, PoseResult
 
 __all__ = ["IdentityFloor", "RandomFromPrior", "sample_prior_cameras", "PRIOR_DISTANCE"]
 
 # Typical camera distance of the world's orbits (object of size ~1, 40-60 degree field of view).
 PRIOR_DISTANCE = 2.5
-
-
-def _fallback_prior(rng: np.random.Generator, n: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Used only when :mod:`sparsepose_lite.world` is not importable: the same description
-    (azimuth uniform, elevation uniform in 5-45 degrees, looking at the origin, no roll)."""
-    az = rng.uniform(0, 2 * math.pi, n)
-    el = np.deg2rad(rng.uniform(5.0, 45.0, n))
-    eye = PRIOR_DISTANCE * np.stack(
-        [np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], 1
-    )
-    return look_at(torch.tensor(eye), torch.zeros(n, 3, dtype=torch.float64))
 
 
 def sample_prior_cameras(n: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -58,10 +45,6 @@ def sample_prior_cameras(n: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]
     """
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x5EED])
     seeds = rng.integers(0, 2**31 - 1, size=n)
-    try:
-        from ..world.orbits import sample_orbit
-    except ImportError:
-        return _fallback_prior(rng, n)
     Rs, ts = [], []
     for s in seeds.tolist():
         orbit = sample_orbit(int(s), n_frames=1, image_size=64)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import inspect
+import multiprocessing as mp
 import os
 import shutil
 import signal
@@ -42,6 +43,7 @@ import time
 from pathlib import Path
 
 from ..files import check_resume_manifest
+from ..folders import writable_folder
 from . import sequence_writer
 from .co3d import (
     FRAME_ANNOTATIONS,
@@ -59,6 +61,9 @@ from .sequence_writer import (  # the sequence-level names, importable from here
     sequence_seed,
     write_sequence,
 )
+
+# torch, tqdm and the modules that import torch (_checks, camera_conversions) load inside the
+# functions: this module is read by --help (sparsepose_lite.cli), which answers without torch.
 
 __all__ = [
     "generate",
@@ -118,8 +123,6 @@ def _mp_context():
     """``fork`` where there is one (Linux): workers start in milliseconds and scripts need no
     ``if __name__ == "__main__"`` guard; safe like torch's DataLoader workers, since each worker
     sets one torch thread before any work. ``spawn`` elsewhere."""
-    import multiprocessing as mp
-
     return mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
 
 
@@ -458,7 +461,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from .._checks import writable_folder
 
     writable_folder(args.out)
     summary = generate(

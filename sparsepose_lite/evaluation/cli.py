@@ -13,6 +13,8 @@ from ..command_options import (
     parse_methods,
     parse_views,
 )
+from ..folders import output_folder
+from .run import CONFIG, evaluate
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -59,9 +61,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     # lazy: --help and argument errors answer without torch
-    from .._checks import output_folder
     from .reports import markdown_tables
-    from .run import CONFIG, evaluate
 
     output_folder(args.out, made_by=CONFIG, force=args.force)  # CONFIG: written first
     apply_run_options(args)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ..data.co3d import load_image
+from ..data.generate import world_sequence
 from ..files import read_json
 
 
@@ -67,8 +68,6 @@ class FrameSource:
     def _rendered(self, seq, positions: Sequence[int], size: int):
         """The frames re-rendered from the world at ``size``; ``None``: not a generated root."""
         import torch
-
-        from ..data.generate import world_sequence
 
         if self.manifest is None:
             return None

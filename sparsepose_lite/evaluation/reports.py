@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from ..files import atomic_write_text, write_csv, write_json
-from ..metrics import METRIC_KEYS
+from ..metrics import METRIC_KEYS, aggregate_metrics
+from .records import failure
 
 #: The columns of ``metrics.csv``: one row per (method, C, category), means over its sequences.
 CSV_COLUMNS = (
@@ -35,9 +36,6 @@ def summarise(
         ``rows`` are the rows of ``metrics.csv`` (:data:`CSV_COLUMNS`), ``failed`` counted per
         category.
     """
-    from ..metrics import aggregate_metrics
-    from .records import failure
-
     keys = (*METRIC_KEYS, "registered", "seconds")
     results: dict[str, Any] = {}
     rows = []

@@ -20,7 +20,7 @@ from typing import Any
 from ..data import co3d
 from ..files import append_jsonl, check_resume_manifest, read_jsonl, recorded_path, sha256_file
 from .problems import EvaluationCase, EvaluationProblems
-from .records import RECORDS, record_key, scored_record
+from .records import RECORDS, failure, record_key, scored_record
 
 #: The settings file of an ``evaluate`` output folder (what a resumed run must match).
 CONFIG = "evaluate.json"
@@ -252,7 +252,6 @@ def run_task(
 def warn_failures(records: Sequence[dict], methods: Sequence[str]) -> None:
     """One warning per method that failed on some of ``records`` (:func:`~.records.failure`):
     how many sequences, and why."""
-    from .records import failure
 
     for name in methods:
         recs = [r for r in records if r["method"] == name]

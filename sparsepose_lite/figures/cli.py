@@ -9,6 +9,7 @@ from typing import Any
 
 from ..command_options import add_force_option, add_run_options, apply_run_options
 from ..evaluation.run import recorded_checkpoint_file
+from ..folders import output_folder
 from .curves import ABLATIONS
 from .make import FIGURES, WRITES, make_figures
 
@@ -53,7 +54,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     # lazy: --help and argument errors answer without torch
-    from .._checks import output_folder
 
     apply_run_options(args, plotting=True)
     results, out, checkpoint = Path(args.results), args.out, args.checkpoint

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 from typing import Any
@@ -13,7 +14,6 @@ DPI = 100
 
 def save_figure(fig, out: Path, name: str) -> list[Path]:
     """Write ``fig`` as ``out/name.png`` and ``out/name.pdf`` (atomically, dpi 100); close it."""
-    import io
 
     import matplotlib.pyplot as plt
 

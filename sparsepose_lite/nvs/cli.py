@@ -13,6 +13,7 @@ from ..command_options import (
     parse_methods,
     parse_views,
 )
+from ..folders import output_folder
 
 #: = run.DEFAULT_METHODS, ``gt`` (the true cameras) first (no torch import for --help).
 DEFAULT_METHODS = ",".join(["gt", *default_methods("nvs")])
@@ -87,7 +88,6 @@ def main(args: argparse.Namespace) -> int:
             f"--seconds must be more than 0 (or left out: no limit), got {args.seconds}"
         )
     # lazy: --help and argument errors answer without torch (so, after the checks)
-    from .._checks import output_folder
     from ..baselines.base import without_search_methods
     from ..model import shipped_checkpoint
     from .fit import FitSettings

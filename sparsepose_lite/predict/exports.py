@@ -31,9 +31,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from .._checks import writable_folder
 from ..camera_conversions import colmap_from_opencv, opengl_c2w_from_opencv
 from ..files import atomic_write_bytes, dumps_json
+from ..folders import writable_folder
 from .picture import cameras_png
 from .poses import PredictedPoses
 

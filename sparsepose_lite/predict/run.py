@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from .._checks import output_folder
 from ..baselines import PoseProblem, get_method, method_info
 from ..evaluation.run import resolve_checkpoint
+from ..folders import output_folder
 from ..search.joint import SET_AGREEMENT_FLOOR, VIEW_AGREEMENT_FLOOR
 from . import DEFAULT_METHOD
 from .exports import EXPORTS, write_exports

@@ -13,6 +13,7 @@ from ..command_options import (
     parse_methods,
     parse_views,
 )
+from ..folders import output_folder
 from .plan import (
     DEFAULT_CHECKPOINT,
     DEFAULT_DATA,
@@ -77,7 +78,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     # lazy: --help and argument errors answer without torch
-    from .._checks import output_folder
     from .run import reproduce
 
     output_folder(args.out, WRITES, made_by=RECORD, force=args.force)

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import check_resume_manifest
+from ..folders import writable_folder
 from ..model.config import SparsePoseConfig
 from .config import RUN_PRESETS, RunConfig, get_run_preset, parse_curriculum
 
@@ -247,7 +248,6 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
 
 def main(args: argparse.Namespace) -> int:
     # lazy, as in _main_view_head: --help and argument errors answer without torch
-    from .._checks import writable_folder
     from .loop import train
 
     writable_folder(args.out)

@@ -3,8 +3,12 @@ the learning-curve plot."""
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
+
+import matplotlib
+import matplotlib.pyplot as plt
 
 from ..evaluation.heldout import heldout_metrics
 from ..files import atomic_write_bytes, read_csv
@@ -49,10 +53,6 @@ def evaluate_model(
 
 def _save_png(fig, path: str | os.PathLike) -> None:
     """``fig`` as a PNG at ``path``, written atomically; the figure is closed."""
-    import io
-
-    import matplotlib.pyplot as plt
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)
@@ -61,11 +61,7 @@ def _save_png(fig, path: str | os.PathLike) -> None:
 
 def plot_learning_curve(metrics_csv: Path, out_png: Path) -> None:
     """Held-out RRA@15 (refined and initial) against training minutes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    matplotlib.use("Agg")  # off-screen, here rather than at import: importing sets no backend
     rows = read_csv(metrics_csv)
     if not rows:
         return

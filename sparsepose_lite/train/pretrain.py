@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from ..files import atomic_torch_save
+from ..model.config import get_preset
 
 ENCODER_VERSION = "sparsepose-lite-encoder/1"
 
@@ -211,7 +212,6 @@ def build_pretrain_model(cfg: PretrainConfig):
     """The model preset's CNN encoder with a linear 6-number head on its global vector."""
     import torch
 
-    from ..model.config import get_preset
     from ..model.encoders import build_encoder
 
     mcfg = get_preset(cfg.model_preset).replace(image_size=cfg.image_size, freeze_encoder=False)

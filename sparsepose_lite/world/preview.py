@@ -10,6 +10,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
+
+import matplotlib
+import matplotlib.pyplot as plt
+import torch
+
+from . import BACKGROUNDS, CATEGORIES, TEST_CATEGORIES, make_sequence
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -23,13 +30,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    import matplotlib
-
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import torch
-
-    from . import BACKGROUNDS, CATEGORIES, TEST_CATEGORIES, make_sequence
 
     if args.background not in BACKGROUNDS:
         raise ValueError(f"--background must be one of {BACKGROUNDS}, got {args.background!r}")
@@ -67,8 +68,6 @@ def main(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    import sys
-
     _parser = argparse.ArgumentParser(
         prog="python -m sparsepose_lite.world.preview", description=__doc__.split("\n")[0]
     )
