@@ -9,6 +9,8 @@ import sparsepose_lite
 
 from .baselines import OPTIONAL_LIBRARIES
 
+# torch and model.inference (which imports torch) load inside main: --help answers without torch.
+
 CONVENTIONS = """\
 Cameras   OpenCV, world-to-camera, column vectors: x_cam = R @ x_world + t;
           pixel u ~ K @ x_cam; +x right, +y down, +z forward; centre c = -R^T t.

@@ -57,6 +57,9 @@ from .encodings import (  # re-exported: the format's file readers and writers
     write_jgz,
 )
 
+# torch and camera_conversions (which imports torch) load inside the functions: this module is read
+# by --help (sparsepose_lite.cli), which answers without torch.
+
 __all__ = [
     "FRAME_ANNOTATIONS",
     "SEQUENCE_ANNOTATIONS",

@@ -24,6 +24,9 @@ import numpy as np
 
 from ..files import atomic_write_bytes, dumps_json
 
+# PIL loads inside the functions: this module is read by --help (sparsepose_lite.cli), which answers
+# without PIL.
+
 # ----------------------------------------------------------------------------- .jgz
 
 

@@ -331,7 +331,7 @@ def generate(
     """
     from tqdm import tqdm
 
-    from .._checks import check_image_side  # torch: not for every start of the CLI
+    from .._checks import check_image_side
 
     world = sequence_writer._world()
     cats = _split_categories(world, split, categories)
@@ -461,7 +461,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-
     writable_folder(args.out)
     summary = generate(
         out=args.out,

@@ -28,6 +28,9 @@ from .co3d import (
     read_json,
 )
 
+# torch and the modules that import it (world, camera_conversions) load inside the functions: this
+# module is read by --help (sparsepose_lite.cli), which answers without torch.
+
 __all__ = ["PART_FILE", "sequence_seed", "sequence_name", "check_sequence", "write_sequence"]
 
 PART_FILE = "sequence_part.json"  # inside a sequence folder; written last = done marker

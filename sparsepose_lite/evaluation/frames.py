@@ -19,6 +19,9 @@ from ..data.co3d import load_image
 from ..data.generate import world_sequence
 from ..files import read_json
 
+# torch and data.crops (which imports torch) load inside the functions: this module is read by
+# --help (sparsepose_lite.cli), which answers without torch.
+
 
 class FrameSource:
     """Full frames of a CO3D-format root at a requested size.

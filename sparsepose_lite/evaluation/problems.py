@@ -27,6 +27,9 @@ from typing import Any
 from ..data import co3d
 from .frames import FrameSource
 
+# data.dataset and baselines' PoseProblem (they import torch) load inside the functions: this module
+# is read by --help (sparsepose_lite.cli), which answers without torch.
+
 #: Side of the crops given to methods that ignore the pixels, and of every case's sample.
 DEFAULT_CROP_SIZE = 64
 

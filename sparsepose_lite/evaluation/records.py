@@ -24,6 +24,9 @@ from typing import Any
 
 from ..files import read_jsonl
 
+# torch and metrics (which imports torch) load inside the functions: this module is read by --help
+# (sparsepose_lite.cli), which answers without torch.
+
 #: The records' file name in an ``evaluate`` output folder.
 RECORDS = "records.jsonl"
 

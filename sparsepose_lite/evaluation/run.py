@@ -22,6 +22,10 @@ from ..files import append_jsonl, check_resume_manifest, read_jsonl, recorded_pa
 from .problems import EvaluationCase, EvaluationProblems
 from .records import RECORDS, failure, record_key, scored_record
 
+# torch, tqdm and the modules that import torch (baselines.base, model.inference, _checks, world,
+# reports) load inside the functions: this module is read by --help (sparsepose_lite.cli), which
+# answers without torch.
+
 #: The settings file of an ``evaluate`` output folder (what a resumed run must match).
 CONFIG = "evaluate.json"
 PROTOCOL_VERSION = 1

@@ -20,6 +20,9 @@ from ..files import number, read_csv
 from .curves import add_notes, line_styles
 from .files import DPI
 
+# torch, matplotlib, tqdm and the modules that import them load inside the functions: this module is
+# read by --help (sparsepose_lite.cli, through figures.cli), which answers without them.
+
 #: Bin edges of the true pair angle, degrees (the last bin includes 180).
 ANGLE_BINS = (0, 20, 40, 60, 90, 120, 150, 180)
 

@@ -8,6 +8,9 @@ from typing import Any
 
 from .files import DPI
 
+# torch, matplotlib, tqdm and the modules that import them load inside the functions: this module is
+# read by --help (sparsepose_lite.cli, through figures.cli), which answers without them.
+
 
 def aligned_centers(example: dict[str, Any]):
     """Ground-truth centres ``(C, 3)`` and predicted centres similarity-aligned to them on the

@@ -53,8 +53,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    # lazy: --help and argument errors answer without torch
-
     apply_run_options(args, plotting=True)
     results, out, checkpoint = Path(args.results), args.out, args.checkpoint
     settings: dict[str, Any] = {

@@ -13,6 +13,9 @@ from ..baselines.registry import FLOORS, find_method, method_label
 from ..model.config import ABLATIONS
 from .files import DPI, read_metrics_csv
 
+# torch, matplotlib, tqdm and the modules that import them load inside the functions: this module is
+# read by --help (sparsepose_lite.cli, through figures.cli), which answers without them.
+
 METRICS_MAIN = ("rra@15", "t@0.2", "cc@0.2")
 METRICS_OTHER = ("rra@10", "rra@30", "cc@0.1")
 

@@ -9,6 +9,9 @@ from typing import Any
 
 from ..files import atomic_write_bytes, read_csv
 
+# torch, matplotlib, tqdm and the modules that import them load inside the functions: this module is
+# read by --help (sparsepose_lite.cli, through figures.cli), which answers without them.
+
 DPI = 100
 
 

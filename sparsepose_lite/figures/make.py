@@ -35,6 +35,9 @@ from .files import read_metrics_csv, save_figure
 from .poses import LSTM_STEPS, compute_pose_examples, lstm_steps_records, read_lstm_steps_csv
 from .timing import plot_timing, timing_markdown, timing_rows
 
+# torch, matplotlib, tqdm and the modules that import them load inside the functions: this module is
+# read by --help (sparsepose_lite.cli, through figures.cli), which answers without them.
+
 CACHE_KEYS = "cache_keys.json"  # the settings each cache in --out was computed with
 FIGURES = (
     "rot_trans",

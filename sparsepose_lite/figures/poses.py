@@ -14,6 +14,9 @@ from typing import Any
 from ..evaluation.problems import EvaluationProblems
 from ..files import number, read_csv
 
+# torch, matplotlib, tqdm and the modules that import them load inside the functions: this module is
+# read by --help (sparsepose_lite.cli, through figures.cli), which answers without them.
+
 LSTM_STEPS = (0, 1, 2, 5, 10, 20, 50)
 
 

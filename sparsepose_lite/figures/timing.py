@@ -9,6 +9,9 @@ from typing import Any
 from .curves import method_curves
 from .files import DPI
 
+# torch, matplotlib, tqdm and the modules that import them load inside the functions: this module is
+# read by --help (sparsepose_lite.cli, through figures.cli), which answers without them.
+
 
 def timing_rows(
     rows: Sequence[dict[str, Any]], views: int | None = 9, reference: str = "sparsepose"

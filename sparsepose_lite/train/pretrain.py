@@ -46,6 +46,10 @@ import numpy as np
 from ..files import atomic_torch_save
 from ..model.config import get_preset
 
+# torch, tqdm and the modules that import torch (cameras, data.crops, world, model.encoders) load
+# inside the functions: this module is read by --help (sparsepose_lite.cli), which answers without
+# torch.
+
 ENCODER_VERSION = "sparsepose-lite-encoder/1"
 
 
