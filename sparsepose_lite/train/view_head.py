@@ -30,8 +30,9 @@ from ..data.views import view_batch
 from ..files import append_csv, atomic_torch_save, atomic_write_text
 from ..model.inference import load_model, save_model
 from ..model.pipeline import PosePipeline, split_config
+from ..search import view_head as search_head  # its loss called through the module: patchable
 from ..search.stage import GroundYawSearch, SearchConfig
-from ..search.view_head import view_head_loss, view_targets
+from ..search.view_head import view_targets
 from ..world import TEST_CATEGORIES, TRAIN_CATEGORIES
 
 __all__ = ["ViewHeadConfig", "train_view_head", "view_head_metrics"]
@@ -122,7 +123,7 @@ def train_view_head(
             b = view_batch(
                 TRAIN_CATEGORIES, head.image_size, cfg.batch_sequences, cfg.views, cfg.seed, step
             )
-            loss, parts = view_head_loss(
+            loss, parts = search_head.view_head_loss(
                 head(b["images"], b["K"][:, 0, 0]),
                 view_targets(b["K"], b["R"], b["t"], b["ground_z"]),
                 b["masks"],
