@@ -5,7 +5,11 @@ from __future__ import annotations
 import argparse
 import importlib.util
 
+import sparsepose_lite
+
 from .baselines import OPTIONAL_LIBRARIES
+
+# torch and model.inference (which imports torch) load inside main: --help answers without torch.
 
 CONVENTIONS = """\
 Cameras   OpenCV, world-to-camera, column vectors: x_cam = R @ x_world + t;
@@ -22,7 +26,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    import sparsepose_lite
 
     if not args.conventions:
         import torch

@@ -16,7 +16,11 @@ from pathlib import Path
 from typing import Any
 
 from ..data.co3d import load_image
+from ..data.generate import world_sequence
 from ..files import read_json
+
+# torch and data.crops (which imports torch) load inside the functions: this module is read by
+# --help (sparsepose_lite.cli), which answers without torch.
 
 
 class FrameSource:
@@ -67,8 +71,6 @@ class FrameSource:
     def _rendered(self, seq, positions: Sequence[int], size: int):
         """The frames re-rendered from the world at ``size``; ``None``: not a generated root."""
         import torch
-
-        from ..data.generate import world_sequence
 
         if self.manifest is None:
             return None

@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 from typing import Any
 
 from ..files import atomic_write_bytes, read_csv
 
+# torch, matplotlib, tqdm and the modules that import them load inside the functions: this module is
+# read by --help (sparsepose_lite.cli, through figures.cli), which answers without them.
+
 DPI = 100
 
 
 def save_figure(fig, out: Path, name: str) -> list[Path]:
     """Write ``fig`` as ``out/name.png`` and ``out/name.pdf`` (atomically, dpi 100); close it."""
-    import io
 
     import matplotlib.pyplot as plt
 

@@ -44,6 +44,11 @@ from typing import Any
 import numpy as np
 
 from ..files import atomic_torch_save
+from ..model.config import get_preset
+
+# torch, tqdm and the modules that import torch (cameras, data.crops, world, model.encoders) load
+# inside the functions: this module is read by --help (sparsepose_lite.cli), which answers without
+# torch.
 
 ENCODER_VERSION = "sparsepose-lite-encoder/1"
 
@@ -211,7 +216,6 @@ def build_pretrain_model(cfg: PretrainConfig):
     """The model preset's CNN encoder with a linear 6-number head on its global vector."""
     import torch
 
-    from ..model.config import get_preset
     from ..model.encoders import build_encoder
 
     mcfg = get_preset(cfg.model_preset).replace(image_size=cfg.image_size, freeze_encoder=False)
