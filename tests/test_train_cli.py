@@ -144,12 +144,13 @@ def test_a_root_without_a_train_split_or_its_set_lists_is_named(tmp_path):
 def test_the_view_head_stage_trains_and_resumes(tmp_path, monkeypatch, capsys):
     import torch
 
+    import sparsepose_lite.search.view_head as head_module
     import sparsepose_lite.train.view_head as vh
     from sparsepose_lite.model import shipped_checkpoint
 
     metrics = vh.view_head_metrics
     monkeypatch.setattr(vh, "view_head_metrics", lambda head, sequences: metrics(head, 2))
-    loss, steps, stop_at = vh.view_head_loss, [], [2]
+    loss, steps, stop_at = head_module.view_head_loss, [], [2]
 
     def counted_loss(*args, **kw):
         steps.append(len(steps) + 1)
@@ -157,7 +158,7 @@ def test_the_view_head_stage_trains_and_resumes(tmp_path, monkeypatch, capsys):
             raise KeyboardInterrupt  # as Ctrl-C: the run saves its checkpoint and stops
         return loss(*args, **kw)
 
-    monkeypatch.setattr(vh, "view_head_loss", counted_loss)  # the name the stage calls
+    monkeypatch.setattr(head_module, "view_head_loss", counted_loss)
     out = tmp_path / "run"
     argv = ["train", "--stage", "view-head", "--init-from", str(shipped_checkpoint())]
     argv += ["--out", str(out), "--steps", "3", "--batch-size", "1", "--no-progress"]
