@@ -218,6 +218,12 @@ assert float(moved.max()) < 1.0  # only the 8-bit rounding of the files differs
 # %% [markdown]
 # ### A folder of photos: `predict`
 #
+# Before trying your own photos, know what the model has seen: only the synthetic renders of
+# notebook 02 (procedural objects with photo textures, standing on a ground before a backdrop,
+# rendered without noise or blur), never a real photograph. Real photos are outside all it was
+# trained on, and its poses may be far off there; every score in these notebooks is measured
+# on synthetic views.
+#
 # For photos as they come (whole frames of any size, no crops, no `K` at hand),
 # `sparsepose-lite predict PHOTOS --out DIR` (in Python `sparsepose_lite.predict.
 # predict_folder`) does the rest: it reads the files, finds each photo's `K` (from its EXIF,
