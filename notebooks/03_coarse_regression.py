@@ -108,7 +108,7 @@ assert ship_cfg.init_translation == "look_at"  # the departures box, read from t
 paper = get_preset("paper")
 print(
     f"T_init: {ship_cfg.init_layers} layers of width {ship_cfg.init_dim} "
-    f"(the paper's table: {paper.init_layers} of {paper.init_dim})"
+    f"(the package's `paper` preset: {paper.init_layers} of {paper.init_dim})"
 )
 assert (ship_cfg.init_layers, ship_cfg.init_dim, paper.init_layers, paper.init_dim) == (
     2,
@@ -141,8 +141,11 @@ print(f"trained here: {n_trained / 1e6:.2f} M parameters; frozen encoder: {n_fro
 # %% [markdown]
 # The test images come from the world's held-out categories, which no part of the model has
 # seen, and from *short arcs*: each sequence's C = 7 views are drawn from 15 consecutive frames
-# of its 100-frame orbit (about 27–54° of orbit). `heldout_dataset` renders the same sequences
-# every time; `to_model_batch` gives the poses in the canonical frame (notebook 01).
+# of its 100-frame orbit (the widest turn between two of its views is printed below). The same
+# sequences serve every measurement here and the choices the research log made (there is no
+# separate validation split), so they are held out from training, not from tuning.
+# `heldout_dataset` renders the same sequences every time; `to_model_batch` gives the poses in
+# the canonical frame (notebook 01).
 
 # %%
 print("train categories:", ", ".join(TRAIN_CATEGORIES))
@@ -162,6 +165,9 @@ test15, test15_cats = heldout_batch(15)
 images, mask = test15["images"][:2], test15["mask"][:2]  # two sequences to follow by hand
 B, C = mask.shape
 print("images", tuple(images.shape), " mask", tuple(mask.shape))
+spread = geodesic_angle(test15["R"][:, :, None], test15["R"][:, None]).flatten(1).amax(1)
+spread = torch.rad2deg(spread)  # per sequence, the widest angle between two of its views
+print(f"widest turn within a sequence: {float(spread.min()):.0f}–{float(spread.max()):.0f}°")
 
 # %% [markdown]
 # **The encoder.** Each view is stacked with view 0 as a 6-channel image (the paired input;
