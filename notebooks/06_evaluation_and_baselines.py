@@ -190,10 +190,13 @@ plt.show()
 # %% [markdown]
 # ## 4. t@0.2: translations in the canonical frame
 #
-# The paper's own translation metric puts both pose sets in the canonical frame (camera 0 at
-# the identity, unit distance from camera 0 to the principal-ray intersection; notebook 01)
-# and counts the cameras `i >= 1` whose translation error, divided by the scene scale of the
-# canonical ground truth, is under 0.2. There is no alignment step: camera 0 *is* the
+# The paper's translation metric compares the translations of the cameras `i >= 1` with
+# camera 0 at the identity, and counts those within 0.2 of the scene's scale. How the
+# translations are normalised is this package's choice, not taken from the paper: both pose
+# sets are put in the package's canonical frame (camera 0 at the identity, at unit distance
+# from the principal-ray intersection; notebook 01), and each error is divided by the scene
+# scale of the canonical ground truth (the largest distance from the centres' centroid to a
+# centre, as for `cc`). Another normalisation would give other numbers. There is no alignment step: camera 0 *is* the
 # alignment, so an error in camera 0 shows up in every other camera.
 
 # %%
@@ -407,8 +410,12 @@ for method_name in methods:
 
 # %% [markdown]
 # One sequence is one draw. The package's full evaluation protocol (`results/full`: 104
-# held-out sequences for each C, the classical methods on 512² renders, the learned methods
-# with the shipped checkpoint) shows what happens on average. Its committed summary:
+# held-out sequences for each C, the learned methods with the shipped checkpoint) shows what
+# happens on average. The methods do not see the same pixels: the classical methods get the
+# whole 512² frames, the regression (`sparsepose`, `sparsepose-sync`) 64² crops centred on the
+# object, and the `search` reads the ground from whole frames at its own size. These held-out
+# sequences also served the research log's choices (there is no separate validation split).
+# Its committed summary:
 #
 # > The learned rows come from the shipped checkpoint, which departs from the paper's model:
 # > paired input, the robust loss off, a 64-pixel CNN instead of DINO, P = 64 points and
@@ -443,7 +450,8 @@ for name in ("colmap", "opencv"):
         print(f"{name} above the shipped model (one pass) in RRA@15 at C = {ahead}")
 
 # %% [markdown]
-# So "classical methods fail on sparse views" is only half true. They *fail often*: COLMAP
+# So "classical methods fail on sparse views" is only half true (and the classical methods
+# read 512² full frames where the regression reads 64² crops). They *fail often*: COLMAP
 # registers a fifth of the cameras or fewer at C ≤ 5, OpenCV about a third at C = 3. But what
 # they register they mostly get right: a pair can only be right if both of its cameras are
 # registered, so RRA@15 stays below the registered share, and COLMAP's almost reaches it. On
