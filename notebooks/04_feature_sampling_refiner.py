@@ -34,7 +34,7 @@
 #    does to a world-to-camera pose. Why the points are drawn anew every step.
 # 6. The shipped refiner at work from perturbed true poses: it barely moves them.
 # 7. A refiner trained to correct poses (a second shipped checkpoint): the error falling over
-#    the steps inside its basin, short arcs, and where it stops helping, the whole orbit.
+#    the steps on short arcs, and where it stops helping: views that do not overlap.
 #
 # > **Departures from the paper.** The shipped checkpoint (`sparsepose_lite/checkpoints/
 # > MODEL_CARD.md`) is the package's `quick` model, trained in about two CPU hours. Where this
@@ -184,8 +184,10 @@ plt.show()
 #
 # Each point is projected into each view with `u ~ K (R x + t)` (`project`). A point counts
 # as *visible* in a view when it is in front of the camera and inside the image; a point
-# outside gets zero features and a flag 0. With the true poses, the points land on the
-# object in every image: that is what makes what the refiner reads comparable across views.
+# outside gets zero features and a flag 0. With the true poses, a point lands on the same
+# place of the scene in every image that sees it: that is what makes what the refiner reads
+# comparable across views. But no view sees the whole ball: each sees only part of the P
+# points (counted below), so most points are read in some views and not in others.
 
 # %%
 uv, depth = project(points[0][None], K[0], R_true[0], t_true[0])  # (5, 64, 2), (5, 64)
@@ -196,7 +198,8 @@ for i, a in enumerate(axs):
     a.set_xlim(-0.5, 63.5)
     a.set_ylim(63.5, -0.5)
 plt.show()
-print("visible points per view:", inside.sum(-1).tolist())
+print(f"visible points per view, of P = {inside.shape[-1]}:", inside.sum(-1).tolist())
+assert (inside.sum(-1) < inside.shape[-1]).all()  # no view sees every point
 _, valid = sample_features(torch.zeros(1, 5, 1, 16, 16), points, K, R_true, t_true, (64, 64))
 assert torch.equal(valid[0], inside)
 
@@ -352,7 +355,7 @@ print(
 for k, (c_k, _) in enumerate(drawn):
     print(f"step {k + 1}: ball centre {np.round(c_k[0].tolist(), 3)}")
 gap = torch.cdist(drawn[1][1][0], drawn[0][1][0]).min(-1).values
-print(f"nearest step-1 point to each step-2 point: median {float(gap.median()):.3f}")
+print(f"nearest step-1 point to each step-2 point: median {float(gap.quantile(0.5)):.3f}")
 assert float(gap.min()) > 1e-4  # no point is reused
 
 # %% [markdown]
@@ -362,12 +365,15 @@ assert float(gap.min()) > 1e-4  # no point is reused
 # ## 6. The shipped refiner at work
 #
 # The paper shows the error falling over the LSTM steps (its Fig. "LSTM steps"). Here the
-# refiner starts from the true poses of held-out sequences, each free camera turned about its
-# centre by an angle drawn from `|N(0, σ)|` (`perturb_poses`; the median angle is about
-# `0.67 σ`), and from the model's own initial estimate. For each sequence the score of a step
-# is the median rotation error over its free cameras. Two kinds of sequences: views within 6
-# consecutive orbit frames (about 11–22° apart, where the model is accurate) and the whole
-# orbit. 8 test categories × 4 sequences, C = 5.
+# refiner starts from the true poses of held-out sequences (held out from training; they also
+# served the research log's choices, as there is no separate validation split), each free
+# camera turned about its centre by an angle drawn from `|N(0, σ)|` (`perturb_poses`; the
+# median angle is about `0.67 σ`, checked below), and from the model's own initial estimate.
+# For each sequence the score of a step is the median rotation error over its free cameras
+# (with 4 free cameras, the mean of the middle two: `torch.median` would return the lower one,
+# the second-best camera, so the notebook uses `quantile(0.5)`). Two kinds of sequences: views
+# within 6 consecutive orbit frames (about 11–22° apart, where the model is accurate) and the
+# whole orbit. 8 test categories × 4 sequences, C = 5.
 
 # %%
 sigmas = [10.0, 17.5, 25.0, 40.0, 60.0]
@@ -398,7 +404,7 @@ def errors_over_steps(batch, sigma, seed=0, net=None):
             **kw,
         )
     err = torch.rad2deg(geodesic_angle(out["R_steps"], batch["R"][None]))  # (T+1, B, C)
-    return err[:, :, 1:].median(-1).values
+    return err[:, :, 1:].quantile(0.5, dim=-1)  # the true median, also for an even count
 
 
 def score(net, windows):
@@ -408,7 +414,7 @@ def score(net, windows):
     for window in windows:
         for sigma in [None] + sigmas:
             med = errors_over_steps(batches[window], sigma, net=net)
-            curves[window, sigma] = med.median(-1).values  # (T + 1,)
+            curves[window, sigma] = med.quantile(0.5, dim=-1)  # (T + 1,)
             lowered[window, sigma] = float((med[-1] < med[0]).double().mean())
     return curves, lowered
 
@@ -427,6 +433,9 @@ def report(curves, lowered, windows):
 
 curves, lowered = score(model, (6, None))
 report(curves, lowered, (6, None))
+ratios = [float(curves[w, s][0]) / s for w in (6, None) for s in sigmas]
+print(f"median start / σ: {min(ratios):.2f}–{max(ratios):.2f} (|N(0, σ)|: 0.67)")
+assert all(0.5 < x < 0.85 for x in ratios)  # the starts are as wide as the text says
 
 # %% [markdown]
 # The median error moves by tenths of a degree, from every start: the paper's refiner removes
@@ -493,22 +502,54 @@ plt.show()
 
 # %% [markdown]
 # On the short arcs this refiner does what the paper's does: the error falls over the steps,
-# most of it in the first two. From the 10–25° starts it was trained for, the median error
-# falls from 4–11° to about 2°, lower on 91–100 % of the sequences, and from starts wider than
-# those (σ = 40–60°, medians of 18–27°) it still reaches 2–2.5°: its basin on short arcs is
-# wider than its training starts. Wherever it starts it settles near the same error, about 2°
-# on 6-frame arcs and 3.5–5° on 15-frame ones, so from the initial estimate, already at 1.8° and
-# 3.4°, it gains nothing: it raises both a little. On 15-frame arcs it lowers the error of
-# 59–97 % of the sequences, more the farther the start. On the whole orbit it fails: from
-# every start it drives the error to 37–45°. Trained only where the views overlap, it trusts
-# feature matches that on the whole orbit are not there: the whole orbit is outside its basin.
+# most of it in the first two, from the 10–25° starts it was trained for and from wider ones
+# too: its basin on short arcs, the starts it pulls in, is wider than its training starts.
+# From the starts it was trained for it settles near one error, from wider ones it still ends
+# within a few degrees, and from the initial estimate, already about there, it gains nothing
+# (it raises the error a little). On the whole orbit it fails, and not because the starts are
+# far: from the narrowest perturbed starts, a few degrees off, it drives the error as high as
+# from the widest. That is not a start outside a basin in pose space but views
+# that do not overlap: trained only where they do, it trusts feature matches that across the
+# whole orbit are not there. The numbers, from the runs above:
+
 
 # %%
+def span(keys, values):
+    """``lo–hi`` of ``values[k]`` over ``keys``, one decimal."""
+    vals = [float(values[k]) for k in keys]
+    return f"{min(vals):.1f}–{max(vals):.1f}"
+
+
+trained_for = [s for s in sigmas if s <= 25.0]
+wider = [s for s in sigmas if s > 25.0]
+first = {k: v[0] for k, v in curves_w6.items()}
+last = {k: v[-1] for k, v in curves_w6.items()}
+print(
+    f"6 frames, σ = 10–25°: {span([(6, s) for s in trained_for], first)} -> "
+    f"{span([(6, s) for s in trained_for], last)}°, lowered on "
+    f"{span([(6, s) for s in trained_for], {k: 100 * v for k, v in lowered_w6.items()})} %"
+)
+print(
+    f"6 frames, σ = 40–60°: {span([(6, s) for s in wider], first)} -> "
+    f"{span([(6, s) for s in wider], last)}°"
+)
+for w in (6, 15):
+    print(
+        f"{w} frames, from the initial estimate: {float(first[w, None]):.2f} -> "
+        f"{float(last[w, None]):.2f}°; after the steps from the perturbed starts: "
+        f"{span([(w, s) for s in sigmas], last)}°"
+    )
+print(
+    f"whole orbit, σ = 10–60°: from {span([(None, s) for s in sigmas], first)}° "
+    f"to {span([(None, s) for s in sigmas], last)}°"
+)
 for s in sigmas:  # 6-frame arcs: lower on at least 80 % of the sequences, from every start
     assert lowered_w6[6, s] >= 0.8, (s, lowered_w6[6, s])
-    assert curves_w6[6, s][-1] < 3.0  # it settles near 2 deg
+    assert curves_w6[6, s][-1] < (3.0 if s in trained_for else 5.0)  # a few degrees
 assert curves_w6[6, None][-1] > curves_w6[6, None][0]  # no gain from the initial estimate
-assert all(curves_w6[None, s][-1] > 30.0 for s in sigmas)  # the whole orbit: outside its basin
+# the whole orbit: it fails from every start, the closest ones included
+assert all(curves_w6[None, s][-1] > 30.0 for s in sigmas)
+assert float(curves_w6[None, sigmas[0]][0]) < 10.0  # the narrowest starts were close
 
 # %% [markdown]
 # ## Summary
@@ -525,8 +566,8 @@ assert all(curves_w6[None, s][-1] > 30.0 for s in sigmas)  # the whole orbit: ou
 # * The shipped model's refiner barely moves: tenths of a degree, from every start.
 # * The companion refiner `sparsepose-quick-refiner-w6.pt`, trained alone with the loss on every
 #   step, corrects perturbed poses on short arcs, most of it in the first step, from 10–25° and
-#   from wider starts too; on the whole orbit it makes them worse. A refiner works inside the
-#   basin it was trained for.
+#   from wider starts too; on the whole orbit it makes them worse, even from starts a few
+#   degrees off. A refiner trained where views overlap fails where they do not.
 #
 # ## Exercises
 #
@@ -612,9 +653,9 @@ def check_exercise_3(values):
     finally:
         model.refiner.cfg = cfg
     Rs = torch.stack([R_s] + [R for R, _ in seq])
-    med = torch.rad2deg(geodesic_angle(Rs, b6["R"][None]))[:, :, 1:].median(-1).values
+    med = torch.rad2deg(geodesic_angle(Rs, b6["R"][None]))[:, :, 1:].quantile(0.5, dim=-1)
     assert len(values) == 13
-    assert np.allclose(values, med.median(-1).values.numpy(), atol=1e-4)
+    assert np.allclose(values, med.quantile(0.5, dim=-1).numpy(), atol=1e-4)
     print("exercise 3: correct")
 
 

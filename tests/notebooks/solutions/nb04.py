@@ -38,4 +38,4 @@ def long_run(model, cfg, errors_over_steps):
         med = errors_over_steps(batch, 17.5)
     finally:
         model.refiner.cfg = cfg
-    return [float(x) for x in med.median(-1).values]
+    return [float(x) for x in med.quantile(0.5, dim=-1)]
