@@ -43,7 +43,9 @@
 # Everything comes from the installed package; about a minute on a CPU.
 
 # %%
+import json
 import math
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -51,6 +53,7 @@ import torch
 
 from sparsepose_lite import viz
 from sparsepose_lite.alignment import apply_similarity, umeyama
+from sparsepose_lite.baselines.floors import sample_prior_cameras
 from sparsepose_lite.cameras import camera_centers
 from sparsepose_lite.data.dataset import collate, to_model_batch
 from sparsepose_lite.data.heldout import heldout_dataset
@@ -85,7 +88,9 @@ plt.rcParams["figure.dpi"] = 80
 # distance 1 (notebook 01).
 #
 # The test images come from the world's held-out categories (the model never saw them): nine
-# views spread over the whole orbit, the uniform protocol of the evaluation.
+# views spread over the whole orbit, the uniform protocol of the evaluation. Held out from
+# training only: these sequences also served the research log's choices (there is no separate
+# validation split).
 
 # %%
 model = load_model(shipped_checkpoint())
@@ -351,15 +356,23 @@ plt.show()
 
 # %% [markdown]
 # On 16 sequences the camera-centre score moves by a few points either way (translations keep
-# pass 0's offsets; only the rotations are synchronised). On the package's larger evaluation
-# (`docs/learnability.md`, on multi-reference synchronisation), synchronisation adds
-# about 6 points of RRA@15 on the whole orbit (11 at C = 9) and 8 points on 40-frame windows,
-# and the gain grows with C: more views give more paths between far views. It cannot create
-# what no pass knows. Where every pass is wrong about a view, the synchronised answer is wrong
-# too; at C = 3 there are few paths, and the gain is small.
+# pass 0's offsets; only the rotations are synchronised). The package's full evaluation
+# (`results/full`, 104 whole-orbit sequences per C; `docs/learnability.md` has more, on
+# 40-frame windows too) shows how the gain depends on C: it grows with C, as more views give
+# more paths between far views. It cannot create what no pass knows. Where every pass is wrong
+# about a view, the synchronised answer is wrong too; at C = 3 there are only three passes and
+# few paths, and synchronisation gains nothing: there it *loses* a little.
 
 # %%
 assert res["sync_rra@15"] > res["one_rra@15"]
+full = json.loads(Path("../results/full/eval/summary.json").read_text())["results"]
+gain = {}
+for C in sorted(full["sparsepose"], key=int):
+    one, both = (100 * full[m][C]["mean"]["rra@15"] for m in ("sparsepose", "sparsepose-sync"))
+    gain[int(C)] = both - one
+    print(f"C = {C}: RRA@15 one pass {one:4.1f} %, synchronised {both:4.1f} % ({both - one:+.1f})")
+assert gain[3] < 0 < gain[max(gain)] and gain[max(gain)] > gain[3] + 5  # a loss at C = 3 only
+assert all(g > 0 for C, g in gain.items() if C > 3)
 
 # %% [markdown]
 # ## 6. Wrong how: the axis or the angle?
@@ -394,11 +407,17 @@ only_axis_wrong = torch.rad2deg(
 only_angle_wrong = torch.rad2deg(
     geodesic_angle(axis_angle_to_matrix(axes_true * yaw_pred[:, None]), M_true[off])
 )
+# the `random` floor on the same pairs: 9 cameras per sequence from the world's camera prior
+R_floor = torch.stack([sample_prior_cameras(9, seed=b)[0] for b in range(16)]).to(M.dtype)
+M_floor = R_floor[:, None, :] @ R_floor[:, :, None].transpose(-1, -2)
+floor_cos = (rotation_axes(M_floor)[off] * axes_true).sum(-1).clamp(-1, 1)
+floor_axis_err = torch.rad2deg(torch.arccos(floor_cos))
 parts = {}
 for lo, hi in ((0, 40), (40, 90), (90, 180.01)):
     sel = (true_deg >= lo) & (true_deg < hi)
     parts[lo] = {
         "axis within 20°": float((axis_err[sel] < 20).float().mean()),
+        "floor: axis within 20°": float((floor_axis_err[sel] < 20).float().mean()),
         "axis error, 90th percentile": float(axis_err[sel].quantile(0.9)),
         "signed angle within 15°": float((yaw_err[sel].abs() < 15).float().mean()),
         "wrong way": float(wrong_way[sel].float().mean()),
@@ -409,7 +428,8 @@ for lo, hi in ((0, 40), (40, 90), (90, 180.01)):
     p = parts[lo]
     print(
         f"true {lo:3d}-{hi:3.0f}°: axis within 20° {100 * p['axis within 20°']:5.1f} % "
-        f"(90th percentile {p['axis error, 90th percentile']:4.1f}°), signed angle within 15° "
+        f"(90th percentile {p['axis error, 90th percentile']:4.1f}°; the random floor "
+        f"{100 * p['floor: axis within 20°']:5.1f} %), signed angle within 15° "
         f"{100 * p['signed angle within 15°']:5.1f} %, turns the wrong way "
         f"{100 * p['wrong way']:5.1f} %"
     )
@@ -446,13 +466,17 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# Past 40° the model finds the axis almost every time (nine in ten within about 15° of the
-# truth, at every angle). Nearly all of its error is in one number, the signed angle about
-# that axis: spread over tens of degrees, and often of the wrong sign (a turn to the left read
-# as one to the right). Correcting that one number puts most estimates within 15°; correcting
-# the axis instead leaves them almost as wrong as they were. Not quite *all* the error, though:
-# past 90° an axis a few degrees off still moves a large rotation by more than 15° for about a
-# quarter of the estimates. So the wide-baseline problem here is nearly a 1-D one. The
+# Past 40° the model has the axis within 20° of the truth on nine estimates in ten or more,
+# at every angle. That is less than it seems: on an orbit every relative rotation is nearly a
+# turn about the up direction, so the `random` floor, cameras drawn from the world's prior
+# without a look at the images, already has the axis within 20° on most pairs (printed beside
+# the model's). The model's axis is better than the floor's, but it is the easy part. Nearly
+# all of its error is in one number, the signed angle about that axis: spread over tens of
+# degrees, and often of the wrong sign (a turn to the left read as one to the right).
+# Correcting that one number puts most estimates within 15°; correcting the axis instead
+# leaves them almost as wrong as they were. Not quite *all* the error, though: past 90° an
+# axis a few degrees off still moves a large rotation by more than 15° for about a quarter of
+# the estimates. So the wide-baseline problem here is nearly a 1-D one. The
 # research log (`docs/learnability.md`, on the axis and the angle) tries a classification
 # head over that angle: it reads medium angles better and far ones worse. The evidence for a
 # precise far angle has to come from the features.
@@ -461,9 +485,11 @@ plt.show()
 for lo in (40, 90):
     p = parts[lo]
     assert p["axis within 20°"] > 0.9  # the axis: right, past 40 degrees as well
+    assert 0.5 < p["floor: axis within 20°"] < p["axis within 20°"]  # better than the floor's
     assert p["angle corrected"] > 2 * p["within 15° as predicted"]  # the angle: the error
     assert p["axis corrected"] < p["within 15° as predicted"] + 0.15  # the axis: little of it
 assert parts[90]["signed angle within 15°"] < 0.5 * parts[90]["axis within 20°"]
+assert 0.15 < 1 - parts[90]["angle corrected"] < 0.35  # about a quarter left by the axis
 
 # %% [markdown]
 # ## Summary
