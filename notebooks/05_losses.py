@@ -194,7 +194,10 @@ plt.show()
 # %% [markdown]
 # The named special cases, checked against their closed forms, and the role of `c`: every
 # member is `(x/c)²/2` for `|x| << c`, so `c` is the width of the quadratic bowl, beyond which
-# the losses part ways.
+# the losses part ways. That bowl is quadratic in the *residual*: a residual that is itself a
+# squared distance, like the paper's translation residual `x = ||t - t_gt||²`, gives
+# `ρ ≈ ||t - t_gt||⁴ / (2c²)` near zero, quartic in the error, so the pull on a small
+# translation error vanishes like its cube. The `l2` residual (the distance) keeps it linear.
 
 # %%
 xs = x.detach()
@@ -215,6 +218,9 @@ for a in (2.0, 0.0):
 c, small = 0.5, torch.tensor([1e-3, -2e-3])
 for a in (2.0, 1.0, 0.0, -2.0, -math.inf):
     assert torch.allclose(general_robust_loss(small, a, c), 0.5 * (small / c) ** 2, rtol=1e-4)
+# a squared distance as the residual: quartic in the error near zero
+d = torch.tensor([1e-2, 2e-2])
+assert torch.allclose(general_robust_loss(d**2, 1.0, c), d**4 / (2 * c**2), rtol=1e-4)
 print("at x = 5 (c = 1):", {k: round(float(v[550].detach()), 3) for k, v in rho.items()})
 
 # %% [markdown]
@@ -276,7 +282,10 @@ plt.show()
 # Lower α means heavier tails: a density that expects outliers, so it is not surprised (and
 # does not pull hard) when it sees one. With learnable α and c, training chooses how robust
 # to be. The package's `AdaptiveRobustLoss` keeps α in `(0.001, 1.999)` and c above a floor,
-# through a sigmoid and a softplus of free parameters.
+# through a sigmoid and a softplus of free parameters. So the adaptive loss spans Cauchy to
+# nearly L2 and can never become Geman-McClure (α = -2) or Welsch (α → -∞): for α < 0, ρ is
+# bounded, `exp(-ρ)` does not decay and has no finite `Z(α)`, so there is no likelihood to
+# learn α from. The kernels that ignore outliers entirely are available only as fixed ones.
 
 # %%
 adaptive = AdaptiveRobustLoss(scale_init=1.0)
@@ -288,15 +297,23 @@ expected = (
     + log_partition(adaptive.alpha)
 )
 assert torch.allclose(nll, expected)
+with torch.no_grad():  # the latent as far as it goes either way: α stays inside the range
+    reach = []
+    for latent in (-1e3, 1e3):
+        adaptive.alpha_latent.fill_(latent)
+        reach.append(float(adaptive.alpha))
+    adaptive.alpha_latent.zero_()
+print(f"α reachable: {reach[0]:.3f} to {reach[1]:.3f}")
+assert 0.0 < reach[0] and reach[1] < 2.0  # never Geman-McClure (-2) or Welsch (-inf)
 
 # %% [markdown]
 # ## 4. A batch with outliers: robust rotation averaging
 #
 # A toy version of what the robust kernel does in training. One unknown rotation `R*` is
-# observed 60 times: 45 observations with about 5° of noise, and 15 outliers (25%), random
-# rotations, like a camera the network got completely wrong. We estimate `R*` by minimizing
-# the mean of `ρ(residual(R, R_i))` over `R` (gradient descent on an axis-angle update),
-# starting from the chordal L2 mean (the SVD projection of the average matrix).
+# observed 60 times: 45 observations with about 5° of noise, and 15 outliers (a quarter),
+# random rotations, like a camera the network got completely wrong. We estimate `R*` by
+# minimizing the mean of `ρ(residual(R, R_i))` over `R` (gradient descent on an axis-angle
+# update), starting from the chordal L2 mean (the SVD projection of the average matrix).
 
 
 # %%
@@ -580,7 +597,7 @@ assert math.isclose(float(auto.scale.detach()), 0.08, rel_tol=1e-6)
 #   Welsch (-∞); `c` is the width of the quadratic bowl; lower α, less pull from outliers.
 # * The adaptive loss learns α and c by minimizing `ρ + log c + log Z(α)`, a negative
 #   log-likelihood; without the normalizer it would drive itself to zero.
-# * With 25% outliers, L2 averaging is pulled several degrees off while Cauchy-like kernels
+# * With a quarter of outliers, L2 averaging is pulled several degrees off while Cauchy-like kernels
 #   stay near the inlier accuracy; the adaptive loss picks a low α by itself.
 # * `SparsePoseLoss` applies all this to the initial and final poses, cameras 1..C-1 only.
 # * Start `c` at the residuals (`robust_scale_init="auto"`): at `c = 1`, ten times this task's

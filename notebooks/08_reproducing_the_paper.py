@@ -80,7 +80,9 @@ PROTOCOLS = {"quick": REPO / "results", "full": REPO / "results/full"}
 # **This package**: the synthetic world of notebook 02, 16 training and 8 held-out
 # categories, the same uniform protocol on 100-frame orbits, exact ground truth. Two
 # committed evaluations: the quick one (`reproduce --quick`, one sequence per held-out
-# category) and the full one (`reproduce --full`, thirteen). What they hold:
+# category) and the full one (`reproduce --full`, thirteen). The held-out sequences are held
+# out from training only: they also served the research log's choices (there is no separate
+# validation split). What they hold:
 
 # %%
 runs = {}
@@ -150,6 +152,17 @@ ahead = [C for i, C in enumerate(views) if classical and ours_best[i][0] > class
 grows = all(b[0] >= a[0] - 1.0 for a, b in zip(ours_best, ours_best[1:], strict=False))
 print(f"learned ahead of every classical method at C = {ahead or 'none'}")
 print(f"best learned RRA@15 grows with C (within a point): {grows}")
+span = {m: (min(curves["rra@15"][m][1]), max(curves["rra@15"][m][1])) for m in methods}
+print(
+    "RRA@15 over C = 3..9:", ", ".join(f"{m} {lo:.0f}–{hi:.0f} %" for m, (lo, hi) in span.items())
+)
+floor_top = [max(curves["rra@15"][f][1][i] for f in fg.FLOORS) for i in range(len(views))]
+for m in ("sparsepose", "sparsepose-sync"):  # the paper's method: above both floors ...
+    assert all(v > f for v, f in zip(curves["rra@15"][m][1], floor_top, strict=True)), m
+    if "opencv" in curves["rra@15"]:  # ... and below OpenCV at every C
+        pairs = zip(curves["rra@15"][m][1], curves["rra@15"]["opencv"][1], strict=True)
+        assert all(v < o for v, o in pairs), m
+assert span["search"][1] < 65  # short of the paper's 65-80 %
 
 # %% [markdown]
 # The figure's lines are the reports' numbers (the figure is drawn from `metrics.csv`, the
@@ -163,16 +176,16 @@ for m in methods:
         assert curves["rra@10"][m][1][i] <= curves["rra@15"][m][1][i] <= curves["rra@30"][m][1][i]
 
 # %% [markdown]
-# **What it showed when this was written.** The classical methods are not at 20–40 %: on these
-# textured synthetic objects with exact intrinsics, OpenCV reaches 19–66 % RRA@15 and COLMAP
-# 2–51 %, rising steeply with C, as more views give more matches. The paper's method as built
-# here, the regression and its refiner, stays at 9–17 % (one pass; 8–30 % synchronised): above
-# both floors at every C, below OpenCV everywhere. Why: the departures above, about two hours
-# of training on two CPU cores against the paper's three days on two GPUs, and, most likely,
-# a world whose textures make feature matching easier than CO3D's real objects. The ground
-# yaw search reaches 45–58 %, ahead of every classical method up to C = 8 and behind OpenCV at
-# C = 9: the paper's ranking holds for it at small C, but it is not the paper's method, and
-# still short of the paper's 65–80 %. Every learned method's accuracy grows with C.
+# **What it shows** (the ranges over C are printed above). The classical methods are not at
+# the paper's 20–40 %: on these textured synthetic objects with exact intrinsics, OpenCV and
+# COLMAP rise steeply with C, as more views give more matches. The paper's method as built
+# here, the regression and its refiner (`sparsepose`, one pass; `sparsepose-sync`,
+# synchronised), stays far lower: above both floors at every C, below OpenCV everywhere. Why:
+# the departures above, about two hours of training on two CPU cores against the paper's three
+# days on two GPUs, and, most likely, a world whose textures make feature matching easier than
+# CO3D's real objects. The ground yaw search leads every classical method at the C printed
+# above and falls behind OpenCV at the largest: the paper's ranking holds for it at small C,
+# but it is not the paper's method, and still short of the paper's 65–80 %.
 #
 # **The supplementary thresholds.** The paper's appendix repeats the figure at 10° and 30°.
 # Ours:
@@ -234,8 +247,8 @@ print(f"RRA@15 after 0 steps {ys[0]:.1f} %, best {max(ys):.1f} %, after {xs[-1]}
 # Does not match: the curve is flat. The refiner moves the poses by a fraction of a degree
 # (notebook 07), so no number of steps changes the score by more than a point or two. The
 # model card measures the cause: trained with the rest of the model on the whole orbit, the
-# refiner learned to stay put; trained alone on overlapping views it does learn (adding 11–13
-# points), but that version hurts wide baselines.
+# refiner learned to stay put; trained alone on overlapping views it does learn (notebook 04,
+# section 7, measures the companion refiner that was), but that version hurts wide baselines.
 
 # %% [markdown]
 # ## 5. The ablations
@@ -264,7 +277,10 @@ mean_w15 = {
     for n, r in found.items()
 }
 for label, v in sorted(mean_w15.items(), key=lambda kv: -kv[1]):
-    print(f"{label:30s} mean RRA@15 {v:5.1f} %")
+    print(f"{label:30s} mean RRA@15 {v:5.1f} % ({v - mean_w15['full model']:+.1f})")
+easier = [k for k in mean_w15 if k.startswith(("(2)", "(4)", "(6)"))]
+assert all(1.5 < mean_w15[k] - mean_w15["full model"] < 4.5 for k in easier)  # about three
+assert 0 < mean_w15["full model"] - mean_w15["(1) only initial pose"] < 1.0  # barely beats it
 
 # %% [markdown]
 # Does not match: at this budget the ranking is nearly the reverse of the paper's. The full
@@ -290,12 +306,18 @@ if "colmap" in by and "sparsepose" in by:
     print(
         f"\nCOLMAP / sparsepose: {by['colmap'] / by['sparsepose']:.0f}x (the paper: 18 / 3.6 = 5x)"
     )
+    assert by["colmap"] / by["sparsepose"] > 18 / 3.6  # faster than COLMAP, by more
+if "sparsepose-sync" in by and "sparsepose" in by:
+    sync_cost = by["sparsepose-sync"] / by["sparsepose"]
+    print(f"synchronised / one pass: {sync_cost:.1f}x (C = {C_t} passes as one batch)")
+    assert 1 < sync_cost < C_t  # cheaper than C separate passes
 
 # %% [markdown]
 # Matches, and more: the learned method is much faster than COLMAP. The gap is wider than the
 # paper's because this model is small (64 pixels, 64 points, 4 steps, a 4-million-parameter
 # network) while COLMAP's cost is set by the images it matches (512² here). Synchronising C
-# passes costs about three times one pass, still far below COLMAP.
+# passes costs several times one pass (printed above; the C passes run as one batch, so less
+# than C times), still far below COLMAP.
 
 # %% [markdown]
 # ## 7. Accuracy by the angle between two cameras (not in the paper)
@@ -312,15 +334,30 @@ if angles_csv.is_file():
     plt.show()
     wide = {r["method"]: r["accuracy"] for r in table if r["lo"] == 150}
     print("RRA@15 of the pairs 150-180° apart:", {m: round(100 * v, 1) for m, v in wide.items()})
+    past60 = {}
+    for r in table:
+        if r["lo"] >= 60:
+            past60.setdefault(r["method"], []).append(100 * r["accuracy"])
+    print("past 60°:", ", ".join(f"{m} {min(v):.0f}–{max(v):.0f} %" for m, v in past60.items()))
+    by_bin = {}  # per angle bin: each method's accuracy
+    for r in table:
+        by_bin.setdefault(r["lo"], {})[r["method"]] = r["accuracy"]
+    for lo, a in by_bin.items():
+        theirs = [a[m] for m in classical if m in a]
+        if lo >= 20 and theirs:  # the search above every classical method, bin by bin
+            assert a["search"] > max(theirs), lo
+        if lo >= 60 and theirs:  # and the regression below every one of them
+            assert a["sparsepose"] < min(theirs), lo
 else:
     print("no angles table in results/full/figures")
 
 # %% [markdown]
-# For the regression, this does not match: past 60° the classical methods keep 28–50 % of the
-# pairs, the regression under 25 %. It is right on close pairs and loses the wide ones, the
-# opposite of the paper's argument; notebook 07 shows what goes wrong there (the axis of the
-# relative rotation is right, its angle is not). The search keeps 43–56 % of the pairs past
-# 60°, more than any classical method at every angle past 20°: a prior (here, the ground
+# For the regression, this does not match: past 60° the classical methods keep more of the
+# pairs than the regression does, in every bin (the ranges are printed above). It is right on
+# close pairs and loses the wide ones, the opposite of the paper's argument; notebook 07 shows
+# what goes wrong there (the axis of the relative rotation is right, its angle is not). The
+# search keeps more of the pairs past 60° than any classical method, and more at every angle
+# past 20°: a prior (here, the ground
 # and gravity) does hold where matching fails, as the paper argues, but it is a built-in
 # prior about this world, not one learned from images.
 
@@ -333,15 +370,18 @@ else:
 # **Here**: `sparsepose-lite nvs` (`sparsepose_lite.nvs`) fits a small radiance field, a
 # dense voxel grid of density and colour, to the 64 x 64 object crops of the C input views
 # (composited on white by their masks), jointly refining the cameras as BARF does, from each
-# method's cameras put into the truth's world by a similarity. It renders 4 held-out frames
+# method's cameras put into the truth's world by a similarity (the input cameras are refined
+# during the fit: `sparsepose_lite.nvs.fit`). It renders 4 held-out frames
 # of the same orbit from their true cameras (carried into the field's frame by aligning the
 # refined inputs to the truth again) and scores them. `gt` starts from the true cameras: the
 # upper bound. `identity` starts every camera at one pose: "BARF alone". The committed run,
 # `results/nvs` (its README has the command), covers 3 held-out sequences at C = 3 and 9.
 #
 # > **Departures.** A per-scene voxel grid fit in about half a minute on a CPU replaces
-# > NeRFormer; the grid's coarse-to-fine growth replaces BARF's frequency annealing; there is
-# > no test-time pose optimisation, and no LPIPS (it needs network weights).
+# > NeRFormer; the grid's coarse-to-fine growth replaces BARF's frequency annealing. The C
+# > input cameras are refined with the grid, as in BARF, but the 4 held-out cameras are not:
+# > there is no test-time pose optimisation, they are carried into the field's frame by the
+# > alignment and rendered as they are. There is no LPIPS (it needs network weights).
 
 # %%
 NVS = REPO / "results/nvs"
@@ -355,9 +395,7 @@ for m in nvs_psnr:
 display(Image(filename=str(NVS / "nvs.png"), width=760))
 
 # %% [markdown]
-# What the numbers say (they were 19.7 dB for `gt` at C = 9, 9.3 for `init`, 8.8 for
-# `sparsepose-sync`, 11.7 for `search`, 12.0 for `sparsepose-search`, 10.3 for `identity` and
-# 14.6 for COLMAP when this was written):
+# What the numbers say (the differences the claims rest on are checked and printed below):
 #
 # * **Better cameras give better views.** The true cameras give a recognisable object, and
 #   more of them a better one (C = 3 to 9). COLMAP, where it registers every camera (the
@@ -366,8 +404,9 @@ display(Image(filename=str(NVS / "nvs.png"), width=760))
 #   their cameras are wrong by tens of degrees (the accuracy of section 2), too far for pose
 #   refinement to pull in, and a grid fit to inconsistent cameras renders fragments, which
 #   score lower than the empty white image that `identity`'s collapsed field renders. The
-#   search's starts give recognisable renders on some sequences, 1.7 dB above `identity`
-#   but far below the truth: a few-view fit needs cameras within a few degrees.
+#   search's starts give recognisable renders on some sequences: above `identity` at C = 9,
+#   but not at C = 3, and far below the truth at both: a few-view fit needs cameras within a
+#   few degrees.
 
 # %%
 best_C = max(nvs_views)
@@ -376,15 +415,23 @@ assert nvs_psnr["gt"][best_C] > nvs_psnr["gt"][min(nvs_views)]
 learned = [m for m in nvs_psnr if learned_method(m)]
 gap = nvs_psnr["gt"][best_C] - max(nvs_psnr[m][best_C] for m in learned)
 print(f"C = {best_C}: the truth leads; the best learned start is {gap:.1f} dB below it")
+for m in ("search", "sparsepose-search"):
+    if m in nvs_psnr and "identity" in nvs_psnr:
+        above = {C: nvs_psnr[m][C] - nvs_psnr["identity"][C] for C in nvs_views}
+        print(f"{m} minus identity:", ", ".join(f"C = {C} {d:+.1f} dB" for C, d in above.items()))
+        assert above[min(nvs_views)] < 0 < above[best_C]  # above BARF alone at C = 9 only
+if "init" in nvs_psnr:  # the regression's starts: below BARF alone
+    assert all(nvs_psnr["init"][C] < nvs_psnr["identity"][C] for C in nvs_views)
 
 # %% [markdown]
 # ## 9. What matches, what does not, and why
 #
-# Figure by figure, the paper's claim, and what the full protocol showed when this was written:
+# Figure by figure, the paper's claim, and what the full protocol shows (the numbers behind
+# each line are printed after the list):
 #
 # * **Accuracy against C.** The paper: SparsePose 65–80 %, SfM 20–40 %. Here: the regression
-#   9–17 % (8–30 % synchronised), the search 45–58 %, OpenCV 19–66 %, COLMAP 2–51 %. *Does
-#   not match* for the paper's method; the search, a departure, leads up to C = 8.
+#   far below both, the search below the paper's range, OpenCV and COLMAP rising steeply with
+#   C. *Does not match* for the paper's method; the search, a departure, leads up to C = 8.
 # * **Accuracy grows with C.** Here too, more slowly. *Matches.*
 # * **Other thresholds.** The paper: the same ranking. Here: at 10° OpenCV overtakes the
 #   search from C = 7 on, at 30° it never does. *Partly.*
@@ -395,23 +442,37 @@ print(f"C = {best_C}: the truth leads; the best learned start is {gap:.1f} dB be
 #   the refiner adds nothing. *Does not match.*
 # * **Ablations.** The paper: the full model best. Here, on 15-frame windows at a small
 #   budget: the full refiner among the weakest. *Does not match.*
-# * **Timing.** The paper: five times faster than COLMAP. Here: about fifty. *Matches.*
+# * **Timing.** The paper: five times faster than COLMAP. Here: faster by a larger factor.
+#   *Matches* that the learned method is faster; the factor is this small model's.
 # * **Novel views.** The paper: SparsePose's cameras give the best reconstructions, BARF
 #   alone fails. Here: the true cameras give recognisable views and COLMAP's do where it
 #   registers every camera; the regression's are too far off, below BARF alone, and the
-#   search's are 1.7 dB above it. *Partly.*
+#   search's are above it at C = 9 only. *Partly.*
 #
 # Why, in one sentence each:
 #
 # * **Budget.** Two CPU hours against three GPU days: the regression has learned short and
-#   medium baselines (98 % and 89 % RRA@15 within 11–22° and 27–54° arcs, model card), not the
-#   whole orbit; the search reads the wide ones from the ground instead.
+#   medium baselines (notebook 07, section 2, measures it on 6-, 15- and 40-frame arcs), not
+#   the whole orbit; the search reads the wide ones from the ground instead.
 # * **Design.** The departures above were made to learn anything at that budget; DINO features
 #   at 224 pixels, the paper's encoder, are what the wide baselines most likely need
 #   (`docs/gpu.md` shows how to train with them).
 # * **The world.** The synthetic objects wear distinct photo textures, exact intrinsics are
 #   given, and images are rendered without noise or blur: easier for SIFT than CO3D's videos,
 #   so the classical methods score higher than in the paper.
+
+# %%
+learned_or_classical = [m for m in span if m not in fg.FLOORS]
+print("accuracy against C, RRA@15 over C = 3..9:")
+print("  " + ", ".join(f"{m} {span[m][0]:.0f}–{span[m][1]:.0f} %" for m in learned_or_classical))
+if "colmap" in by and "sparsepose" in by:
+    print(f"timing: COLMAP / sparsepose {by['colmap'] / by['sparsepose']:.0f}x (the paper: 5x)")
+if "search" in nvs_psnr:
+    d = {C: nvs_psnr["search"][C] - nvs_psnr["identity"][C] for C in nvs_views}
+    print(
+        "novel views, search minus identity:",
+        ", ".join(f"C = {C} {v:+.1f} dB" for C, v in d.items()),
+    )
 
 # %% [markdown]
 # ## 10. A small rerun: evaluate, then draw every figure
@@ -444,7 +505,7 @@ made = fg.make_figures(
     progress=False,
 )
 print("written:", list(made["written"]))
-print("not made:", made["skipped"])
+print("not made:", {k: v.replace(str(work), "<work>") for k, v in made["skipped"].items()})
 for name in ("rot_trans", "angles"):
     display(Image(filename=str(work / "figures" / f"{name}.png"), width=720))
 
