@@ -253,9 +253,11 @@ def run_task(
     return record
 
 
-def warn_failures(records: Sequence[dict], methods: Sequence[str]) -> None:
+def warn_failures(
+    records: Sequence[dict], methods: Sequence[str], marked: str = "metrics.md and summary.json"
+) -> None:
     """One warning per method that failed on some of ``records`` (:func:`~.records.failure`):
-    how many sequences, and why."""
+    how many sequences, and why (``marked``: the files that mark the failures)."""
 
     for name in methods:
         recs = [r for r in records if r["method"] == name]
@@ -265,8 +267,7 @@ def warn_failures(records: Sequence[dict], methods: Sequence[str]) -> None:
             why = f"{n} {reason}" + (f"; {len(others)} other reasons" if others else "")
             warnings.warn(
                 f"{name} failed on {sum(reasons.values())} of {len(recs)} sequences ({why}): "
-                "scored as all cameras unregistered, marked failed in metrics.md and "
-                "summary.json",
+                f"scored as all cameras unregistered, marked failed in {marked}",
                 stacklevel=3,
             )
 

@@ -30,7 +30,14 @@ from ..baselines import get_method, method_info
 from ..baselines.registry import default_methods
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
 from ..evaluation.records import record_key, scored_record
-from ..evaluation.run import plan_tasks, resolve_checkpoint, root_categories, run_task, run_tasks
+from ..evaluation.run import (
+    plan_tasks,
+    resolve_checkpoint,
+    root_categories,
+    run_task,
+    run_tasks,
+    warn_failures,
+)
 from ..files import atomic_write_bytes, check_resume_manifest, read_jsonl, recorded_path
 from ..metrics import camera_metrics
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
@@ -132,7 +139,8 @@ def nvs_task(problems, case, name, model, settings, size, heldout, ckpt_sha, out
     truth_png = out / render_name("truth", *where)
     if not truth_png.is_file():
         atomic_write_bytes(truth_png, png_bytes(truth))
-    keep = ("method", "views", "category", "sequence", "frame_numbers", "registered", "error")
+    keep = ("method", "views", "category", "sequence", "frame_numbers", "registered")
+    keep += ("failed", "error")
     record = {k: rec[k] for k in keep if k in rec}
     record.update({k: rec[k] for k in ("rra@15", "cc@0.2", "t@0.2", "start") if k in rec})
     record.update(
@@ -216,6 +224,7 @@ def novel_views(
 
     run_tasks(tasks, run, out / RECORDS, done, len(selected), "nvs", "fit", progress)
     records = [done[k] for k in selected if k in done]
+    warn_failures(records, registry, marked=RECORDS)
     write_report(records, out, methods)
     return records
 

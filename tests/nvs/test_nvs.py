@@ -226,3 +226,23 @@ def test_cli_refuses_nonsensical_numbers_in_one_line(tmp_path, capsys, option, e
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.startswith(f"sparsepose-lite nvs: error: {expected}"), err
     assert len(err.splitlines()) == 1
+
+
+def test_non_finite_poses_are_recorded_as_failed_and_warned(tmp_path, capsys):
+    from sparsepose_lite.files import read_jsonl
+
+    from ..model.conftest import nan_model_checkpoint
+
+    ckpt = nan_model_checkpoint(tmp_path / "nan.pt")
+    out = tmp_path / "nvs"
+    rc = _cli(
+        "--data", SAMPLE, "--views", "3", "--sequences", "1", "--heldout", "2", "--steps", "1",
+        "--image-size", "16", "--methods", "sparsepose", "--checkpoint", ckpt, "--quiet",
+        "--threads", "1", "--out", out,
+    )  # fmt: skip
+    warned = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert rc == 0 and len(warned) == 1, warned
+    assert warned[0].startswith("sparsepose-lite nvs: warning: sparsepose failed on 1 of 1")
+    assert "non-finite poses" in warned[0]
+    (record,) = read_jsonl(out / "records.jsonl")
+    assert record["failed"] == "non-finite poses"
