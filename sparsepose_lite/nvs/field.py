@@ -28,11 +28,48 @@ import torch
 import torch.nn.functional as F
 
 from .._checks import check_shape
+from ..cameras import camera_centers
 
-__all__ = ["VoxelField", "pixel_rays", "ray_box", "composite"]
+__all__ = ["VoxelField", "pixel_grid", "pixel_rays", "unproject_pixels", "ray_box", "composite"]
 
 #: ``softplus(raw + DENSITY_SHIFT)`` is the density: a fresh grid (raw = 0) is almost empty.
 DENSITY_SHIFT = -4.0
+
+
+def pixel_grid(H: int, W: int, dtype=None, device=None) -> torch.Tensor:
+    """The integer coordinates ``(u, v)`` of an ``H x W`` image's pixel centres, ``(H * W, 2)``
+    in row-major order."""
+    v, u = torch.meshgrid(
+        torch.arange(H, dtype=dtype, device=device),
+        torch.arange(W, dtype=dtype, device=device),
+        indexing="ij",
+    )
+    return torch.stack([u, v], -1).reshape(-1, 2)
+
+
+def unproject_pixels(
+    K: torch.Tensor, R: torch.Tensor, t: torch.Tensor, uv: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """World-frame rays through the pixels ``uv`` of ``(..., )`` cameras (module docstring).
+
+    Args:
+        K: ``(..., 3, 3)`` pixel intrinsics.
+        R: ``(..., 3, 3)`` world-to-camera rotations (OpenCV).
+        t: ``(..., 3)`` translations.
+        uv: ``(..., P, 2)`` pixel coordinates ``(u, v)`` (leading dimensions broadcast with
+            the cameras').
+
+    Returns:
+        ``origins (..., P, 3)`` (the camera centres) and directions ``(..., P, 3)`` (not
+        normalised: a point at camera depth ``z`` is ``origin + z * direction``).
+    """
+    check_shape(K, "K", (3, 3))
+    check_shape(uv, "uv", (2,))
+    uv1 = torch.cat([uv.to(K.dtype), torch.ones_like(uv[..., :1], dtype=K.dtype)], -1)
+    d_cam = uv1 @ torch.linalg.inv(K).transpose(-1, -2)  # (..., P, 3)
+    d_world = d_cam @ R  # (R^T d)^T = d^T R
+    origin = camera_centers(R, t)
+    return origin[..., None, :].expand_as(d_world), d_world
 
 
 def pixel_rays(
@@ -56,20 +93,8 @@ def pixel_rays(
     >>> [round(x, 3) for x in d[0].tolist()], [round(x, 3) for x in d[5].tolist()]
     ([-0.15, -0.15, 1.0], [-0.05, -0.05, 1.0])
     """
-    check_shape(K, "K", (3, 3))
-    check_shape(R, "R", (3, 3))
-    check_shape(t, "t", (3,))
-    H, W = int(hw[0]), int(hw[1])
-    v, u = torch.meshgrid(
-        torch.arange(H, dtype=K.dtype, device=K.device),
-        torch.arange(W, dtype=K.dtype, device=K.device),
-        indexing="ij",
-    )
-    pix = torch.stack([u, v, torch.ones_like(u)], -1).reshape(-1, 3)  # (H W, 3)
-    d_cam = pix @ torch.linalg.inv(K).transpose(-1, -2)  # (..., H W, 3)
-    d_world = d_cam @ R  # (R^T d)^T = d^T R
-    origin = -(R.transpose(-1, -2) @ t[..., None])[..., 0]
-    return origin[..., None, :].expand_as(d_world), d_world
+    uv = pixel_grid(int(hw[0]), int(hw[1]), dtype=K.dtype, device=K.device)
+    return unproject_pixels(K, R, t, uv)
 
 
 def ray_box(

@@ -37,7 +37,7 @@ import torch
 from ..alignment import umeyama
 from ..cameras import camera_centers
 from ..rotations import axis_angle_to_matrix
-from .field import VoxelField
+from .field import VoxelField, pixel_grid, unproject_pixels
 
 __all__ = [
     "FitSettings",
@@ -153,17 +153,6 @@ def _corrected(R, t, omega, delta):
     return dR @ R, (dR @ t[..., None])[..., 0] + delta
 
 
-def _rays(
-    K: torch.Tensor, R: torch.Tensor, t: torch.Tensor, pix: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """World-space origins and directions ``(N, 3)`` of the rays through pixels ``pix``
-    (``(N, 2)``, row and column) of N cameras ``K (N, 3, 3)``, ``R (N, 3, 3)``, ``t (N, 3)``."""
-    uv1 = torch.cat([pix.flip(-1).float(), torch.ones(len(pix), 1)], -1)
-    d = (R.transpose(-1, -2) @ (torch.linalg.inv(K) @ uv1[..., None]))[..., 0]
-    o = -(R.transpose(-1, -2) @ t[..., None])[..., 0]
-    return o, d
-
-
 def _fit_losses(
     field: VoxelField,
     o: torch.Tensor,
@@ -216,8 +205,7 @@ def fit_field(
     delta = torch.zeros(C, 3, requires_grad=True)
     free = torch.as_tensor(refine, dtype=torch.float32).expand(C).clone()[:, None]
     free[0] = 0.0  # camera 0 holds the gauge (the final alignment takes out the rest)
-    pix = torch.stack(torch.meshgrid(torch.arange(H), torch.arange(W), indexing="ij"), -1)
-    pix = pix.reshape(-1, 2)  # (H * W, 2): (row, column) of each pixel
+    uv = pixel_grid(H, W, dtype=K.dtype)  # (H * W, 2): (u, v) of each pixel
     switch = [round(st.steps * k / len(st.resolutions)) for k in range(1, len(st.resolutions))]
 
     def optimiser():
@@ -237,7 +225,8 @@ def fit_field(
         cam = torch.randint(0, C, (st.rays,), generator=gen)
         px = torch.randint(0, H * W, (st.rays,), generator=gen)
         Rc, tc = _corrected(R[cam], t[cam], omega[cam] * free[cam], delta[cam] * free[cam])
-        o, d = _rays(K[cam], Rc, tc, pix[px])
+        o, d = unproject_pixels(K[cam], Rc, tc, uv[px, None])  # (N, 1, 3) each
+        o, d = o[:, 0], d[:, 0]
         loss, total = _fit_losses(field, o, d, target[cam, px], mask[cam, px], st)
         opt.zero_grad(set_to_none=True)
         total.backward()
