@@ -8,10 +8,10 @@ skip themselves, naming the missing module.
 
 import importlib.util
 
-from sparsepose_lite.baselines.registry import OPTIONAL_LIBRARIES, method_spec
+from sparsepose_lite.baselines.registry import method_spec, optional_libraries
 
 collect_ignore = [
     method_spec(method).module.replace(".", "/") + ".py"
-    for method, (module, _extra) in OPTIONAL_LIBRARIES.items()
+    for method, (module, _extra) in optional_libraries().items()
     if importlib.util.find_spec(module) is None
 ]

@@ -45,7 +45,7 @@ import numpy as np
 from IPython.display import Image, display
 
 from sparsepose_lite import figures as fg
-from sparsepose_lite.baselines import method_info
+from sparsepose_lite.baselines import floor_methods, method_info
 from sparsepose_lite.evaluation import evaluate
 from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.files import number, read_csv, read_json, read_jsonl
@@ -106,8 +106,8 @@ def learned_method(method):
 full = runs["full"]
 methods = full["summary"]["methods"]
 ours = [m for m in methods if learned_method(m)]
-classical = [m for m in methods if m not in fg.FLOORS and not learned_method(m)]
-print("learned:", ours, " classical:", classical, " floors:", list(fg.FLOORS))
+classical = [m for m in methods if m not in floor_methods() and not learned_method(m)]
+print("learned:", ours, " classical:", classical, " floors:", list(floor_methods()))
 
 # %% [markdown]
 # ## 2. Accuracy against the number of views (the paper's main figure)
@@ -156,7 +156,7 @@ span = {m: (min(curves["rra@15"][m][1]), max(curves["rra@15"][m][1])) for m in m
 print(
     "RRA@15 over C = 3..9:", ", ".join(f"{m} {lo:.0f}–{hi:.0f} %" for m, (lo, hi) in span.items())
 )
-floor_top = [max(curves["rra@15"][f][1][i] for f in fg.FLOORS) for i in range(len(views))]
+floor_top = [max(curves["rra@15"][f][1][i] for f in floor_methods()) for i in range(len(views))]
 for m in ("sparsepose", "sparsepose-sync"):  # the paper's method: above both floors ...
     assert all(v > f for v, f in zip(curves["rra@15"][m][1], floor_top, strict=True)), m
     if "opencv" in curves["rra@15"]:  # ... and below OpenCV at every C
@@ -462,7 +462,7 @@ if "init" in nvs_psnr:  # the regression's starts: below BARF alone
 #   so the classical methods score higher than in the paper.
 
 # %%
-learned_or_classical = [m for m in span if m not in fg.FLOORS]
+learned_or_classical = [m for m in span if m not in floor_methods()]
 print("accuracy against C, RRA@15 over C = 3..9:")
 print("  " + ", ".join(f"{m} {span[m][0]:.0f}–{span[m][1]:.0f} %" for m in learned_or_classical))
 if "colmap" in by and "sparsepose" in by:

@@ -7,7 +7,7 @@ import importlib.util
 
 import sparsepose_lite
 
-from .baselines import OPTIONAL_LIBRARIES
+from .baselines import optional_libraries
 
 # torch and model.inference (which imports torch) load inside main: --help answers without torch.
 
@@ -36,7 +36,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"torch {torch.__version__} (CUDA available: {torch.cuda.is_available()})")
         present = "present" if SHIPPED_CHECKPOINT.is_file() else "MISSING (reinstall the package)"
         print(f"checkpoint {SHIPPED_CHECKPOINT} ({present})")
-        extras = {module: (method, extra) for method, (module, extra) in OPTIONAL_LIBRARIES.items()}
+        extras = {
+            module: (method, extra) for method, (module, extra) in optional_libraries().items()
+        }
         for name in ("kornia", "pycolmap", "cv2", "timm"):
             found = importlib.util.find_spec(name) is not None
             line = f"{name:<9} {'installed' if found else 'not installed'}"

@@ -620,3 +620,16 @@ def test_make_figures_angles_from_stored_poses(tiny, tmp_path):
     )
     res = fg.make_figures(ev, tmp_path / "other", only=["angles"], progress=False)
     assert res["written"] == {} and "ground truth" in res["skipped"]["angles"]
+
+
+def test_a_floor_registered_later_is_drawn_as_a_floor():
+    from sparsepose_lite.baselines import registry
+
+    curve = ([3, 5, 9], [10.0, 20.0, 30.0])
+    assert fg.line_styles([{"a": curve, "floor-test": curve}])[1]  # not a floor: a note
+    registry.register(registry.MethodInfo("floor-test", lambda: None, kind="floor"))
+    try:
+        assert "floor-test" in registry.floor_methods()
+        assert fg.line_styles([{"a": curve, "floor-test": curve}])[1] == []  # floors: no note
+    finally:
+        registry._REGISTRY.pop("floor-test", None)

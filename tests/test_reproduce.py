@@ -8,7 +8,7 @@ import torch
 
 from sparsepose_lite import cli
 from sparsepose_lite import reproduce as rp
-from sparsepose_lite.baselines.registry import SEARCH_METHODS
+from sparsepose_lite.baselines.registry import search_methods
 from sparsepose_lite.figures import FIGURES
 
 matplotlib.use("Agg")
@@ -229,9 +229,9 @@ def test_search_methods_skipped_without_a_search_stage(tmp_path, capsys):
     with_search = PipelineConfig(SparsePoseConfig(**TINY), SearchConfig())
     save_model(PosePipeline.build(with_search), tmp_path / "search.pt")
     plan = rp.make_plan("quick", checkpoint=tmp_path / "plain.pt")
-    assert set(SEARCH_METHODS) <= set(plan.methods)
+    assert set(search_methods()) <= set(plan.methods)
     dropped = without_absent_stages(plan)
-    assert not set(SEARCH_METHODS) & set(dropped.methods)
+    assert not set(search_methods()) & set(dropped.methods)
     assert "sparsepose" in dropped.methods and "no search stage" in dropped.describe()
     assert "no search stage" in capsys.readouterr().out
     kept = without_absent_stages(dataclasses.replace(plan, checkpoint=str(tmp_path / "search.pt")))

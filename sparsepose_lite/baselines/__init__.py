@@ -21,12 +21,13 @@ from __future__ import annotations
 from .._lazy import lazy_exports
 
 _LAZY = {
-    "OPTIONAL_LIBRARIES": "registry",
-    "SEARCH_METHODS": "registry",
     "MethodInfo": "registry",
     "default_methods": "registry",
+    "floor_methods": "registry",
     "method_spec": "registry",
+    "optional_libraries": "registry",
     "registered_methods": "registry",
+    "search_methods": "registry",
     "MethodUnavailable": "base",
     "NonFinitePoses": "base",
     "PoseMethod": "base",

@@ -38,8 +38,6 @@ import torch
 from ..model import has_search_stage
 from .registry import (
     _REGISTRY,  # noqa: F401 (tests scratch it)
-    OPTIONAL_LIBRARIES,
-    SEARCH_METHODS,
     MethodInfo,
     method_spec,
     optional_libraries,
@@ -49,7 +47,7 @@ from .registry import (
 )
 
 __all__ = [
-    "SEARCH_METHODS",
+    "search_methods",
     "without_search_methods",
     "PoseProblem",
     "PoseResult",
@@ -61,7 +59,7 @@ __all__ = [
     "available_methods",
     "MethodUnavailable",
     "NonFinitePoses",
-    "OPTIONAL_LIBRARIES",
+    "optional_libraries",
     "usable_methods",
 ]
 

@@ -40,9 +40,6 @@ __all__ = [
     "method_label",
     "methods_help",
     "optional_libraries",
-    "FLOORS",
-    "SEARCH_METHODS",
-    "OPTIONAL_LIBRARIES",
 ]
 
 #: What a method is: a floor (the accuracy of guessing), a classical baseline, a learned method.
@@ -240,10 +237,3 @@ register(MethodInfo(
     needs_checkpoint=True, needs_search=True, color="indigo",
     description="the model's refiner from the search's poses", defaults=("reproduce", "nvs"),
 ))  # fmt: skip
-
-#: The built-in floors (drawn dashed in every accuracy figure).
-FLOORS = floor_methods()
-#: The built-in methods that need a checkpoint with a search stage (``train --stage view-head``).
-SEARCH_METHODS = search_methods()
-#: The optional library of each built-in classical baseline: ``name -> (module, extra)``.
-OPTIONAL_LIBRARIES = optional_libraries()

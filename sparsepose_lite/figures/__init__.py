@@ -68,7 +68,6 @@ from .cli import configure_parser, main
 from .curves import (
     ABLATIONS,
     COINCIDE_POINTS,
-    FLOORS,
     METRICS_MAIN,
     METRICS_OTHER,
     add_notes,
@@ -104,7 +103,6 @@ __all__ = [
     "CAPTIONS",
     "DPI",
     "FIGURES",
-    "FLOORS",
     "LSTM_STEPS",
     "METRICS_MAIN",
     "METRICS_OTHER",

@@ -9,7 +9,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..baselines.registry import FLOORS, find_method, method_label
+from ..baselines.registry import find_method, floor_methods, method_label
 from ..model.config import ABLATIONS
 from .files import DPI, read_metrics_csv
 
@@ -83,10 +83,11 @@ def line_styles(
     """
     order = list(dict.fromkeys(m for curves in panels for m in curves))
     styles, notes, learned = {}, [], 0
+    floors = floor_methods()
     for i, m in enumerate(order):
         styles[m] = _style(m, learned)
-        learned += m not in FLOORS
-        if m in FLOORS:
+        learned += m not in floors
+        if m in floors:
             continue
         hits: dict[str, list[int]] = {}  # earlier method: [coinciding points, shared points]
         for curves in panels:
@@ -94,7 +95,7 @@ def line_styles(
                 continue
             mine = dict(zip(*curves[m], strict=True))
             for other in order[:i]:
-                if other in FLOORS or other not in curves:
+                if other in floors or other not in curves:
                     continue
                 theirs = dict(zip(*curves[other], strict=True))
                 shared = [x for x in mine if x in theirs]
@@ -226,7 +227,7 @@ def plot_ablations(
 
     fig, ax = plt.subplots(figsize=(5.2, 3.4), dpi=DPI)
     for m, (views, vals) in method_curves(
-        [r for r in floor_rows if r["method"] in FLOORS], metric
+        [r for r in floor_rows if r["method"] in floor_methods()], metric
     ).items():
         ax.plot(views, vals, label=method_label(m), **_style(m, 0))
     for i, (name, rows) in enumerate(found.items()):
@@ -294,7 +295,8 @@ def plot_lstm_steps(
 
     fig, ax = plt.subplots(figsize=(5.2, 3.4), dpi=DPI)
     colors = ["tab:red", "tab:blue", "tab:orange"]
-    floor_dashes = dict(zip(FLOORS, ("--", ":", "-."), strict=False))
+    floors = floor_methods()
+    floor_dashes = dict(zip(floors, ("--", ":", "-."), strict=False))
     cs = sorted({int(r["views"]) for r in records})
     handles = []
     for i, metric in enumerate(metrics):
@@ -302,7 +304,7 @@ def plot_lstm_steps(
         (line,) = ax.plot(xs, ys, marker="o", markersize=4, color=colors[i % 3], label=metric)
         handles.append((line, metric_label(metric)))
         for f, (_v, vals) in method_curves(
-            [r for r in floor_rows if r["method"] in FLOORS and int(r["views"]) in cs], metric
+            [r for r in floor_rows if r["method"] in floors and int(r["views"]) in cs], metric
         ).items():
             ax.axhline(
                 sum(vals) / len(vals),
@@ -312,8 +314,7 @@ def plot_lstm_steps(
                 linewidth=1.0,
                 label=f"{method_label(f)} {metric}",
             )
-    floors = sorted({r["method"] for r in floor_rows if r["method"] in FLOORS})
-    for f in floors:
+    for f in sorted({r["method"] for r in floor_rows if r["method"] in floors}):
         proxy = Line2D([], [], color="0.3", linestyle=floor_dashes[f], linewidth=1.0)
         handles.append((proxy, f"{method_label(f)} floor (its metric's colour)"))
     if trained_steps:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..baselines.registry import floor_methods
 from ..evaluation.records import RECORDS, latest_records, record_key
 from ..files import (
     atomic_write_text,
@@ -23,7 +24,6 @@ from ..files import (
 from .angles import accuracy_by_angle, has_poses, plot_accuracy_by_angle, read_angles_csv
 from .cameras import plot_camera_centers
 from .curves import (
-    FLOORS,
     METRICS_MAIN,
     METRICS_OTHER,
     find_ablations,
@@ -145,7 +145,7 @@ class _Run:
 
     @property
     def floor_rows(self) -> list[dict[str, Any]]:
-        return [r for r in self.rows if r["method"] in FLOORS]
+        return [r for r in self.rows if r["method"] in floor_methods()]
 
     def data_root(self) -> Path:
         """``data``, or the root named in ``results/evaluate.json`` (relative to ``results``)."""
@@ -265,8 +265,9 @@ def _camera_centers_figure(
 ) -> None:
     """``camera_centers``, from the cache ``poses.jsonl`` or the poses :func:`~.poses.
     compute_pose_examples` takes from the records (or runs)."""
-    first_floor = list(FLOORS[:1])  # identity: every camera at one pose
-    methods = list(pose_methods or [*first_floor, *[m for m in run.evaluated if m not in FLOORS]])
+    floors = floor_methods()
+    first_floor = list(floors[:1])  # identity: every camera at one pose
+    methods = list(pose_methods or [*first_floor, *[m for m in run.evaluated if m not in floors]])
     dropped: list[str] = []
     if run.checkpoint is None:
         dropped = [m for m in methods if _needs_checkpoint(m)]

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 
 from sparsepose_lite.baselines import (
-    OPTIONAL_LIBRARIES,
     MethodUnavailable,
     get_method,
     method_spec,
+    optional_libraries,
     usable_methods,
 )
 
@@ -23,7 +23,7 @@ BLOCK = "import sys\nfor name in ('cv2', 'pycolmap'):\n    sys.modules[name] = N
 @pytest.fixture
 def without_extras(monkeypatch):
     """cv2 and pycolmap unimportable, and the modules of their methods not yet imported."""
-    for method, (library, _extra) in OPTIONAL_LIBRARIES.items():
+    for method, (library, _extra) in optional_libraries().items():
         monkeypatch.setitem(sys.modules, library, None)
         monkeypatch.delitem(sys.modules, method_spec(method).module, raising=False)
 
@@ -81,7 +81,7 @@ def test_reproduce_runs_the_methods_it_can_and_reports_the_others(without_extras
     summary = json.loads((tmp_path / "out" / "eval" / "summary.json").read_text())
     assert sorted(summary["results"]) == ["identity"]
     report = res["report"].read_text()
-    for method, (library, extra) in OPTIONAL_LIBRARIES.items():
+    for method, (library, extra) in optional_libraries().items():
         assert (
             f"- skipped: method '{method}' needs the module '{library}', "
             f"which is not installed (pip install 'sparsepose-lite[{extra}]')"
