@@ -83,11 +83,10 @@ def recorded_checkpoint_file(text: str, folder: str | os.PathLike) -> Path:
 
 def _check_views_fit(path: str, views: Sequence[int]) -> None:
     """``ValueError`` if a C of ``views`` is more than the checkpoint's model takes."""
-    from .._checks import load_torch_file
+    from ..model.inference import read_checkpoint_config
 
-    config = load_torch_file(path, what="sparsepose-lite checkpoint").get("config", {})
-    most = config.get("max_views")
-    if most is not None and max(views) > most:
+    most = read_checkpoint_config(path).model.max_views
+    if max(views) > most:
         raise ValueError(
             f"--views: C={max(views)} is more than the model of {path} takes "
             f"(max_views {most}); ask for at most {most} views"

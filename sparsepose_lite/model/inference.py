@@ -102,6 +102,28 @@ def checkpoint_config(ckpt: dict[str, Any], path: str | os.PathLike) -> Pipeline
         raise ValueError(f"{path}: bad config: {err}") from err
 
 
+def _read_checkpoint(path: Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """The dict of a model checkpoint of this version (:func:`load_model`'s errors)."""
+    ckpt = load_torch_file(path, map_location, what="sparsepose-lite checkpoint")
+    if not isinstance(ckpt, dict) or not {"version", "config", "state_dict"} <= set(ckpt):
+        raise ValueError(
+            f"{path}: not a sparsepose-lite model checkpoint (needs the keys "
+            "version, config, state_dict)"
+        )
+    if ckpt["version"] != CHECKPOINT_VERSION:
+        raise ValueError(
+            f"{path}: checkpoint version {ckpt['version']!r}, this code reads "
+            f"{CHECKPOINT_VERSION!r}"
+        )
+    return ckpt
+
+
+def read_checkpoint_config(path: str | os.PathLike) -> PipelineConfig:
+    """The pipeline config of the checkpoint at ``path`` (:func:`checkpoint_config`), without
+    building its model; the errors of :func:`load_model` for a file that is not one."""
+    return checkpoint_config(_read_checkpoint(Path(path)), path)
+
+
 def load_model(
     path: str | os.PathLike,
     map_location: str | torch.device = "cpu",
@@ -123,17 +145,7 @@ def load_model(
             the config (names the keys).
     """
     path = Path(path)
-    ckpt = load_torch_file(path, map_location, what="sparsepose-lite checkpoint")
-    if not isinstance(ckpt, dict) or not {"version", "config", "state_dict"} <= set(ckpt):
-        raise ValueError(
-            f"{path}: not a sparsepose-lite model checkpoint (needs the keys "
-            "version, config, state_dict)"
-        )
-    if ckpt["version"] != CHECKPOINT_VERSION:
-        raise ValueError(
-            f"{path}: checkpoint version {ckpt['version']!r}, this code reads "
-            f"{CHECKPOINT_VERSION!r}"
-        )
+    ckpt = _read_checkpoint(path, map_location)
     cfg = checkpoint_config(ckpt, path)
     if expected_config is not None and cfg.model != expected_config:
         diff = config_differences(cfg.model, expected_config)
@@ -163,7 +175,7 @@ def load_model(
 def has_search_stage(path: str | os.PathLike) -> bool:
     """Whether the checkpoint at ``path`` holds a ground yaw search stage (the methods
     ``search`` and ``sparsepose-search`` need one; ``train --stage view-head`` adds it)."""
-    return load_model(path).search is not None
+    return read_checkpoint_config(path).search is not None
 
 
 #: Float images with values past these are refused: they are not in [0, 1] (0..255, or

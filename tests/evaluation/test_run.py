@@ -326,3 +326,15 @@ def test_non_finite_poses_are_reported_as_failed_not_as_zero(root, tmp_path, cap
     md = (out / "metrics.md").read_text()
     assert "| sparsepose | failed |" in md and "| sparsepose | 3 | 2 | 2 | failed |" in md
     assert "| identity | failed |" not in md and "| sparsepose | failed |" in captured.out
+
+
+def test_a_checkpoint_file_of_other_objects_is_refused_in_one_line(root, tmp_path, capsys):
+    torch.save([1, 2], tmp_path / "list.pt")
+    rc = cli.main(
+        ["evaluate", "--data", str(root), "--methods", "sparsepose", "--views", "3"]
+        + ["--sequences", "1", "--checkpoint", str(tmp_path / "list.pt")]
+        + ["--out", str(tmp_path / "eval"), "--quiet"]
+    )
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert err.startswith("sparsepose-lite evaluate: error: ") and "not a sparsepose-lite" in err

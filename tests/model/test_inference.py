@@ -312,3 +312,21 @@ def test_saved_model_has_the_mode_of_a_plain_open(model, tmp_path):
         os.umask(old)
     assert (tmp_path / "model.pt").stat().st_mode & 0o777 == 0o644
     assert os.listdir(tmp_path) == ["model.pt"]
+
+
+def test_whether_a_checkpoint_has_a_search_stage_is_read_without_building_it(
+    model, tmp_path, monkeypatch
+):
+    from sparsepose_lite.model import has_search_stage, pipeline
+
+    path = tmp_path / "m.pt"
+    save_model(model, path)
+
+    def no_build(*a, **k):
+        raise AssertionError("a model was built")
+
+    monkeypatch.setattr(pipeline.PosePipeline, "build", no_build)
+    assert has_search_stage(path) is False
+    torch.save([1, 2], tmp_path / "list.pt")
+    with pytest.raises(ValueError, match="not a sparsepose-lite model checkpoint"):
+        has_search_stage(tmp_path / "list.pt")
