@@ -55,11 +55,23 @@ def test_image_size_workers_and_data_subset_flags():
     assert "image_size" not in cfg.model_overrides
     assert args_of("--workers", "0").num_workers == 0
     for argv, message in (
-        (("--image-size", "0"), "--image-size 0: must be at least 1"),
+        (("--image-size", "0"), "--image-size 0: below the smallest image side"),
         (("--workers", "-1"), "--workers -1: must be 0 or more"),
     ):
         with pytest.raises(ValueError, match=message):
             args_of(*argv)
+
+
+def test_an_image_side_below_the_models_smallest_is_refused_in_one_line(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--out", str(out), "--image-size", "8", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("sparsepose-lite train: error: --image-size 8: below the smallest")
+    assert len(err.splitlines()) == 1 and not out.exists()
+    from sparsepose_lite.model.config import SparsePoseConfig
+
+    with pytest.raises(ValueError, match="image_size 8: below the smallest image side"):
+        SparsePoseConfig(image_size=8)  # every path to a model meets the check
 
 
 def test_the_input_side_is_one_setting():

@@ -44,6 +44,7 @@ from pathlib import Path
 
 from ..files import check_resume_manifest
 from ..folders import writable_folder
+from ..model.config import check_image_side
 from . import sequence_writer
 from .co3d import (
     FRAME_ANNOTATIONS,
@@ -330,8 +331,6 @@ def generate(
         ``seconds``.
     """
     from tqdm import tqdm
-
-    from .._checks import check_image_side
 
     world = sequence_writer._world()
     cats = _split_categories(world, split, categories)

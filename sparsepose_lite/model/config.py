@@ -48,6 +48,30 @@ _CHOICES = {
 }
 
 
+#: The smallest image side the model takes: its CNN encoder's four stride-2 stages leave one
+#: feature cell of a 16-pixel side (the presets use 64 and 224).
+MIN_IMAGE_SIDE = 16
+
+
+def check_image_side(side: int, what: str) -> None:
+    """Raise ``ValueError`` if ``side`` (pixels) is below :data:`MIN_IMAGE_SIDE`.
+
+    Args:
+        side: the shorter side of an image, or the side of the square crops asked for.
+        what: the start of the message, naming the option or file (``"--image-size 7"``).
+
+    >>> check_image_side(7, "--image-size 7")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: --image-size 7: below the smallest image side the model takes, 16 pixels (...)
+    """
+    if side < MIN_IMAGE_SIDE:
+        raise ValueError(
+            f"{what}: below the smallest image side the model takes, {MIN_IMAGE_SIDE} pixels "
+            "(its CNN encoder's four stride-2 stages)"
+        )
+
+
 @dataclass(frozen=True)
 class SparsePoseConfig:
     """Every architectural choice of :class:`~sparsepose_lite.model.SparsePose`.
@@ -176,6 +200,7 @@ class SparsePoseConfig:
         for name in positive:
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        check_image_side(int(self.image_size), f"image_size {self.image_size}")
         if self.init_dim % self.init_heads or self.refine_dim % self.refine_heads:
             raise ValueError("init_dim / refine_dim must be divisible by init_heads / refine_heads")
         if self.encoder_input == "paired" and self.encoder != "cnn":

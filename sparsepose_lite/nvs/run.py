@@ -25,7 +25,6 @@ import torch
 from PIL import Image
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
-from .._checks import check_image_side
 from ..baselines import get_method, method_info
 from ..baselines.registry import default_methods
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
@@ -40,6 +39,7 @@ from ..evaluation.run import (
 )
 from ..files import atomic_write_bytes, check_resume_manifest, read_jsonl, recorded_path
 from ..metrics import camera_metrics
+from ..model.config import check_image_side
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
 from .report import CSV_COLUMNS, render_name, write_report
 

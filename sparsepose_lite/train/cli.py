@@ -10,7 +10,7 @@ from typing import Any
 
 from ..files import check_resume_manifest
 from ..folders import writable_folder
-from ..model.config import SparsePoseConfig
+from ..model.config import SparsePoseConfig, check_image_side
 from .config import RUN_PRESETS, RunConfig, get_run_preset, parse_curriculum
 
 # ----------------------------------------------------------------------------- CLI
@@ -194,7 +194,9 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     ):
         if getattr(args, name, None) is not None:
             over[key] = getattr(args, name)
-    for key in ("image_size", "batch_size", "steps"):
+    if "image_size" in over:
+        check_image_side(over["image_size"], f"--image-size {over['image_size']}")
+    for key in ("batch_size", "steps"):
         if key in over and over[key] < 1:
             raise ValueError(f"--{key.replace('_', '-')} {over[key]}: must be at least 1")
     if over.get("num_workers", 0) < 0:
