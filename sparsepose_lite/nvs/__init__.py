@@ -29,8 +29,9 @@ Outputs in ``--out``: ``nvs.json`` (the settings; a rerun with other ones is ref
 ``records.jsonl`` (one line per task, appended as each finishes: a rerun skips them),
 ``renders/`` (the held-out renders of each task and the truth, PNG), ``nvs.csv`` (one row per
 method, C and sequence: ``psnr``, ``ssim``, ``seconds``, the start's and the refined cameras'
-pose accuracy) and ``nvs.png``/``.pdf``. Modules: :mod:`~.field`, :mod:`~.fit`, :mod:`~.run`
-(:func:`~.run.novel_views`), :mod:`~.report`, :mod:`~.cli`. Only the command line is imported
+pose accuracy) and ``nvs.png``/``.pdf``. Modules: :mod:`~.field`, :mod:`~.fit`,
+:mod:`~.methods`, :mod:`~.run` (:func:`~.run.novel_views`), :mod:`~.report`, :mod:`~.cli`. Only
+the command line is imported
 here, so the ``sparsepose-lite`` command starts without torch.
 """
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..baselines.registry import default_methods
 from ..command_options import (
     add_force_option,
     add_run_options,
@@ -14,9 +13,10 @@ from ..command_options import (
     parse_views,
 )
 from ..folders import output_folder
+from .methods import DEFAULT_METHODS
 
-#: = run.DEFAULT_METHODS, ``gt`` (the true cameras) first (no torch import for --help).
-DEFAULT_METHODS = ",".join(["gt", *default_methods("nvs")])
+#: :data:`~.methods.DEFAULT_METHODS` as ``--methods`` takes them.
+DEFAULT_OPTION = ",".join(DEFAULT_METHODS)
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -31,8 +31,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--methods",
         nargs="+",
-        default=[DEFAULT_METHODS],
-        help=f"starting cameras: gt (the truth) and pose methods (default: {DEFAULT_METHODS}; "
+        default=[DEFAULT_OPTION],
+        help=f"starting cameras: gt (the truth) and pose methods (default: {DEFAULT_OPTION}; "
         "the search methods left out where the checkpoint has no search stage)",
     )
     parser.add_argument(
@@ -98,7 +98,7 @@ def main(args: argparse.Namespace) -> int:
     apply_run_options(args, plotting=True)
     settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)
     methods = parse_methods(args.methods)
-    if args.methods == [DEFAULT_METHODS]:
+    if args.methods == [DEFAULT_OPTION]:
         methods, why = without_search_methods(methods, args.checkpoint or shipped_checkpoint())
         if why:
             print(f"nvs: skipped: {why}")

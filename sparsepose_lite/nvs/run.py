@@ -26,7 +26,6 @@ from PIL import Image
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
 from ..baselines import get_method, method_info
-from ..baselines.registry import default_methods
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
 from ..evaluation.records import record_key, scored_record
 from ..evaluation.run import (
@@ -41,15 +40,12 @@ from ..files import atomic_write_bytes, check_resume_manifest, read_jsonl, recor
 from ..metrics import camera_metrics
 from ..model.config import check_image_side
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
+from .methods import DEFAULT_METHODS, GROUND_TRUTH
 from .report import CSV_COLUMNS, render_name, write_report
 
 #: The settings file and the records of an ``nvs`` output folder (the table and the figure:
 #: :mod:`~.report`).
 CONFIG, RECORDS = "nvs.json", "records.jsonl"
-#: ``gt`` is the true cameras of the inputs (the upper bound); the others are registry names.
-GROUND_TRUTH = "gt"
-#: ``gt`` and the registry's nvs methods: the floor, the learned methods, the classical ones.
-DEFAULT_METHODS = [GROUND_TRUTH, *default_methods("nvs")]
 
 
 def held_out_positions(frames: int, inputs: Sequence[int], count: int) -> list[int]:

@@ -19,7 +19,8 @@ from ..evaluation import evaluate
 from ..figures import ABLATIONS, make_figures
 from ..files import atomic_write_text, read_json
 from ..nvs.fit import FitSettings
-from ..nvs.run import GROUND_TRUTH, novel_views
+from ..nvs.methods import GROUND_TRUTH
+from ..nvs.run import novel_views
 from ..train import RunConfig, get_run_preset
 from .plan import DEFAULT_OUT, Plan, check_checkpoint, recorded_plan
 from .report import machine_info, write_report

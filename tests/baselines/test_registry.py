@@ -58,7 +58,7 @@ def test_the_help_texts_list_exactly_the_registry():
     assert method_help.endswith(": " + ", ".join(names))
     reproduce_help, _ = _help(reproduce_cli.configure_parser, "--methods")
     assert f"default: {','.join(default_methods())};" in reproduce_help
-    assert nvs_cli.DEFAULT_METHODS == ",".join(["gt", *registry.default_methods("nvs")])
+    assert nvs_cli.DEFAULT_OPTION == ",".join(["gt", *registry.default_methods("nvs")])
 
 
 def test_a_registered_method_reaches_every_caller(scratch_registry):

@@ -246,3 +246,12 @@ def test_non_finite_poses_are_recorded_as_failed_and_warned(tmp_path, capsys):
     assert "non-finite poses" in warned[0]
     (record,) = read_jsonl(out / "records.jsonl")
     assert record["failed"] == "non-finite poses"
+
+
+def test_the_commands_default_methods_are_the_runs():
+    from sparsepose_lite.command_options import parse_methods
+    from sparsepose_lite.nvs import cli, methods, run
+
+    assert run.DEFAULT_METHODS is methods.DEFAULT_METHODS
+    assert parse_methods([cli.DEFAULT_OPTION]) == methods.DEFAULT_METHODS
+    assert methods.DEFAULT_METHODS[0] == methods.GROUND_TRUTH == run.GROUND_TRUTH
