@@ -5,7 +5,7 @@ Layers (imports run downward only):
 * geometry (bottom): :mod:`sparsepose_lite.rotations`, :mod:`sparsepose_lite.cameras`,
   :mod:`sparsepose_lite.camera_conversions`, :mod:`sparsepose_lite.alignment`,
   :mod:`sparsepose_lite.encoding`, :mod:`sparsepose_lite.metrics` -- pure functions, no
-  ``nn.Module``; beside them the helpers :mod:`sparsepose_lite.files` (atomic writes, records),
+  ``nn.Module``; beside them utility modules :mod:`sparsepose_lite.files` (atomic writes, records),
   :mod:`sparsepose_lite.folders` (the commands' output folders) and ``_checks`` (argument
   checks).
 * blocks: :mod:`sparsepose_lite.world` (synthetic scenes), :mod:`sparsepose_lite.data` (CO3D
