@@ -31,8 +31,7 @@ Outputs in ``--out``: ``nvs.json`` (the settings; a rerun with other ones is ref
 method, C and sequence: ``psnr``, ``ssim``, ``seconds``, the start's and the refined cameras'
 pose accuracy) and ``nvs.png``/``.pdf``. Modules: :mod:`~.field`, :mod:`~.fit`,
 :mod:`~.methods`, :mod:`~.run` (:func:`~.run.novel_views`), :mod:`~.report`, :mod:`~.cli`. Only
-the command line is imported
-here, so the ``sparsepose-lite`` command starts without torch.
+the command line is imported here, so the ``sparsepose-lite`` command starts without torch.
 """
 
 from __future__ import annotations
