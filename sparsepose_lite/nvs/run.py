@@ -189,8 +189,8 @@ def novel_views(
     if sequences < 1:
         raise ValueError(f"--sequences must be at least 1, got {sequences}")
     check_image_side(image_size, f"--image-size {image_size}")
-    if heldout < 1:
-        raise ValueError(f"--heldout must be at least 1, got {heldout}")
+    if heldout < 2:  # the held-out frames are read as one set of views, which needs two
+        raise ValueError(f"--heldout {heldout}: must be at least 2; ask for 2 or more")
     settings = settings or FitSettings()
     registry = [m for m in methods if m != GROUND_TRUTH]
     for m in registry:

@@ -217,7 +217,8 @@ def test_reproduce_full_runs_novel_views_and_quick_does_not(tmp_path):
         (["--pose-lr", "nan"], "--pose-lr must be 0"),
         (["--seconds", "0"], "--seconds must be more than 0"),
         (["--image-size", "8"], "--image-size 8: below the smallest image side"),
-        (["--heldout", "0"], "--heldout must be at least 1, got 0"),
+        (["--heldout", "0"], "--heldout 0: must be at least 2"),
+        (["--heldout", "1"], "--heldout 1: must be at least 2"),
     ],
 )
 def test_cli_refuses_nonsensical_numbers_in_one_line(tmp_path, capsys, option, expected):
