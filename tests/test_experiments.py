@@ -127,3 +127,16 @@ def test_the_matching_loss_falls_when_features_agree_at_correspondences():
     uv = torch.stack([ia % 32, ia // 32], 1).float()  # each pixel's correspondence: itself
     same, other = info_nce(fa, fa, ia, uv, 0.07), info_nce(fa, torch.randn(16, 8, 8), ia, uv, 0.07)
     assert float(same) < float(other) and float(other) > 0.5 * math.log(32 * 32)
+
+
+def test_the_correspondence_probe_reads_a_pretrained_encoder_file(tmp_path):
+    from sparsepose_lite.model.encoders import build_encoder
+
+    encoder_file = driver("correspondence_probe", "encoder_file")
+    cfg = SparsePoseConfig(cnn_channels=(8, 16, 32, 64), feature_dim=8, global_dim=16)
+    torch.manual_seed(0)
+    net = build_encoder(cfg, load_weights=False)
+    torch.save({"config": cfg.to_dict(), "encoder": net.state_dict()}, tmp_path / "enc.pt")
+    images = torch.rand(3, 3, 32, 32)
+    with torch.no_grad():
+        torch.testing.assert_close(encoder_file(tmp_path / "enc.pt")(images)[0], net(images)[0])

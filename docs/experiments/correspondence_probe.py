@@ -14,7 +14,8 @@ evaluation or test set uses. Chance is the share of the image within the radius
 
 Feature maps: ``shipped`` (the encoder of the model's refiner, the package's checkpoint by
 default), ``random`` (the same encoder architecture, randomly initialised), ``rgb`` (the image
-itself, each pixel's colour minus the image's mean).
+itself, each pixel's colour minus the image's mean), and any ``--encoder FILE`` written by
+``sparsepose-lite pretrain-encoder``.
 
     python docs/experiments/correspondence_probe.py [MODEL] [--sequences 3] [--size 64]
 
@@ -25,14 +26,17 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
+from pathlib import Path
 
 import torch
 import torch.nn.functional as F
 
+from sparsepose_lite._checks import load_torch_file
 from sparsepose_lite.cameras import crop_resize_intrinsics
 from sparsepose_lite.data.crops import crop_nearest, crop_resize, square_box
 from sparsepose_lite.data.dataset import stable_hash
-from sparsepose_lite.model import load_model, shipped_checkpoint
+from sparsepose_lite.model import SparsePoseConfig, load_model, shipped_checkpoint
 from sparsepose_lite.model.encoders import build_encoder
 from sparsepose_lite.rotations import geodesic_angle
 from sparsepose_lite.world import TEST_CATEGORIES, make_sequence
@@ -121,6 +125,17 @@ def model_encoders(model_path) -> dict:
     return {name: reader(net) for name, net in nets.items()}
 
 
+def encoder_file(path) -> Callable:
+    """The encoder of a ``sparsepose-lite pretrain-encoder`` file, as the model would read it."""
+    state = load_torch_file(path, what="encoder file")
+    cfg = SparsePoseConfig.from_dict(state["config"])
+    net = build_encoder(cfg, load_weights=False).eval()
+    net.load_state_dict(state["encoder"])
+    if cfg.encoder_input != "paired":
+        return net
+    return lambda x: net(torch.cat([x, x[:1].expand_as(x)], 1))
+
+
 def probe(encoders: dict, sequences: int, size: int, radius: float, most: int) -> dict:
     """Hits and counts per (feature map, bin, subset) on the development sequences."""
     gen = torch.Generator().manual_seed(0)
@@ -170,9 +185,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--size", type=int, default=64, help="crop side, pixels")
     p.add_argument("--radius", type=float, default=2.0, help="a match within this many pixels")
     p.add_argument("--most", type=int, default=400, help="correspondences per pair at most")
+    p.add_argument("--encoder", action="append", default=[], help="also a pretrain-encoder file")
     args = p.parse_args(argv)
     torch.set_num_threads(2)
     encoders = model_encoders(args.model or shipped_checkpoint())
+    for path in args.encoder:
+        encoders[Path(path).stem] = encoder_file(path)
     probe_table(encoders, args.sequences, args.size, args.radius, args.most)
 
 
