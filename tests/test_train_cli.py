@@ -268,3 +268,12 @@ def test_set_names_the_field_and_the_type_it_expects(item, expected, tmp_path, c
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"sparsepose-lite train: error: --set {item}: {expected}")
     assert len(err.splitlines()) == 1 and not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("stage", ["pose", "view-head"])
+def test_set_without_a_value_is_refused_in_either_stage(tmp_path, capsys, stage):
+    (tmp_path / "model.pt").write_bytes(b"")  # only named: the refusal comes first
+    argv = ["train", "--out", str(tmp_path / "run"), "--stage", stage, "--set", "n_points"]
+    assert main([*argv, "--init-from", str(tmp_path / "model.pt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "sparsepose-lite train: error: --set 'n_points': expected FIELD=VALUE", err

@@ -154,6 +154,17 @@ _FIELD_TYPES = {
 }
 
 
+def _set_items(items: list[str] | None) -> list[tuple[str, str, str]]:
+    """``--set FIELD=VALUE`` items as ``(item, field, value text)`` (``ValueError`` without =)."""
+    out = []
+    for item in items or []:
+        field, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
+        out.append((item, field.strip(), value))
+    return out
+
+
 def _model_field_value(item: str, key: str, value: Any) -> Any:
     """``value`` for the model config field ``key`` if it has the field's type (an integer is
     a number too); otherwise ``ValueError`` naming the field and the type it expects.
@@ -224,17 +235,13 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         if not Path(args.encoder).is_file():
             raise FileNotFoundError(f"--encoder {args.encoder}: no such file")
         mo.update(encoder_weights=str(args.encoder), freeze_encoder=True)
-    if args.set:
-        for item in args.set:
-            if "=" not in item:
-                raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
-            k, v = item.split("=", 1)
-            if k.strip() == "image_size":
-                raise ValueError(
-                    f"--set {item}: the input side is one setting, --image-size {v.strip()} "
-                    "(it sizes both the crops and the model)"
-                )
-            mo[k.strip()] = _model_field_value(item, k.strip(), _parse_value(v))
+    for item, k, v in _set_items(args.set):
+        if k == "image_size":
+            raise ValueError(
+                f"--set {item}: the input side is one setting, --image-size {v.strip()} "
+                "(it sizes both the crops and the model)"
+            )
+        mo[k] = _model_field_value(item, k, _parse_value(v))
     preset = get_run_preset(args.preset)
     if mo:  # on top of the preset's own switches
         over["model_overrides"] = {**preset.model_overrides, **mo}
@@ -332,12 +339,7 @@ def _main_view_head(args: argparse.Namespace) -> int:
         raise ValueError("--stage view-head needs --init-from MODEL (e.g. the shipped checkpoint)")
     if not Path(args.init_from).is_file():
         raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
-    search = {}
-    for item in args.set:
-        k, sep, v = item.partition("=")
-        if not sep:
-            raise ValueError(f"--set {item!r}: expected FIELD=VALUE")
-        search[k.strip()] = _parse_value(v)
+    search = {k: _parse_value(v) for _, k, v in _set_items(args.set)}
     kw = {
         "steps": args.steps,
         "batch_sequences": args.batch_size,
