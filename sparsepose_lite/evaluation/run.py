@@ -19,6 +19,7 @@ from typing import Any
 
 from ..data import co3d
 from ..files import append_jsonl, check_resume_manifest, read_jsonl, recorded_path, sha256_file
+from ..model.config import SHIPPED_CHECKPOINT
 from .problems import EvaluationCase, EvaluationProblems
 from .records import RECORDS, failure, record_key, scored_record
 
@@ -63,8 +64,6 @@ def recorded_checkpoint(path: str | os.PathLike, folder: str | os.PathLike) -> s
     """How the files in ``folder`` name the checkpoint ``path``: a checkpoint the package ships
     as ``package:NAME`` (wherever the package is installed), another by
     :func:`~sparsepose_lite.files.recorded_path` (relative to ``folder``)."""
-    from ..model.inference import SHIPPED_CHECKPOINT
-
     path = Path(path)
     if path.resolve().parent == SHIPPED_CHECKPOINT.parent:
         return PACKAGE_PREFIX + path.name
@@ -74,8 +73,6 @@ def recorded_checkpoint(path: str | os.PathLike, folder: str | os.PathLike) -> s
 def recorded_checkpoint_file(text: str, folder: str | os.PathLike) -> Path:
     """The file a checkpoint recorded in ``folder`` by :func:`recorded_checkpoint` names (an
     absolute path, as older versions wrote, as it is)."""
-    from ..model.inference import SHIPPED_CHECKPOINT
-
     if text.startswith(PACKAGE_PREFIX):
         return SHIPPED_CHECKPOINT.parent / text[len(PACKAGE_PREFIX) :]
     return Path(folder) / text

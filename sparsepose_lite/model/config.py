@@ -30,7 +30,11 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
 from typing import Any
+
+SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
+"""The checkpoint this package ships (trained by this code; see ``checkpoints/MODEL_CARD.md``)."""
 
 CHECKPOINT_VERSION = "sparsepose-lite-model/1"
 """Written into every model checkpoint; :func:`~sparsepose_lite.model.inference.load_model`

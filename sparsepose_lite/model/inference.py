@@ -34,14 +34,11 @@ from ..data.crops import resize_frames
 from ..data.encodings import rgb_float
 from ..files import atomic_torch_save
 from ..search.stage import SearchConfig
-from .config import CHECKPOINT_VERSION, SparsePoseConfig, config_differences
+from .config import CHECKPOINT_VERSION, SHIPPED_CHECKPOINT, SparsePoseConfig, config_differences
 from .pipeline import PipelineConfig, PosePipeline, split_config
 from .searched_poses import search_poses
 from .sparsepose import SparsePose
 from .synchronise import synchronised_poses
-
-SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
-"""The checkpoint this package ships (trained by this code; see ``checkpoints/MODEL_CARD.md``)."""
 
 
 def shipped_checkpoint() -> Path:

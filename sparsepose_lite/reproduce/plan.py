@@ -13,9 +13,9 @@ from ..baselines import registry
 from ..evaluation.run import recorded_checkpoint
 from ..figures import evenly_spread
 from ..files import recorded_path
+from ..model.config import SHIPPED_CHECKPOINT
 
-# = sparsepose_lite.model.inference.SHIPPED_CHECKPOINT (spelled out: no torch import for --help)
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
+DEFAULT_CHECKPOINT = SHIPPED_CHECKPOINT
 DEFAULT_DATA = Path("data/generated/test")
 DEFAULT_OUT = Path("results")
 #: What ``reproduce`` writes into its output folder (its record, ``reproduce.json``, last).
