@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from dataclasses import fields, replace
 from pathlib import Path
@@ -289,14 +290,19 @@ POSE_STAGE_ONLY = (
 )  # fmt: skip
 
 
+@functools.cache
+def _option_defaults() -> dict[str, Any]:
+    """Every option's argparse dest and its default (one parser, built once)."""
+    reference = argparse.ArgumentParser()
+    configure_parser(reference)
+    return {a.dest: a.default for a in reference._actions if a.dest != "help"}
+
+
 def given_options(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:
     """The flags among ``names`` (argparse dests) that ``args`` holds at other than their
     defaults, as typed (``--image-size``)."""
-    reference = argparse.ArgumentParser()
-    configure_parser(reference)
-    return [
-        "--" + n.replace("_", "-") for n in names if getattr(args, n) != reference.get_default(n)
-    ]
+    defaults = _option_defaults()
+    return ["--" + n.replace("_", "-") for n in names if getattr(args, n) != defaults[n]]
 
 
 #: Options that say how to run, not what to train: ``--resume`` may change them.
@@ -317,9 +323,7 @@ def _check_resumed_settings(args: argparse.Namespace, settings: dict[str, Any]) 
     saved = Path(args.out) / "config.json"
     if not saved.is_file():
         return False
-    reference = argparse.ArgumentParser()
-    configure_parser(reference)
-    names = tuple(a.dest for a in reference._actions if a.dest not in (*RUN_ONLY, "help"))
+    names = tuple(n for n in _option_defaults() if n not in RUN_ONLY)
     if given_options(args, names):
         check_resume_manifest(saved, json.loads(json.dumps(settings)), "a training run")
     return True
