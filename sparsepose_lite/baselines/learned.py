@@ -7,6 +7,9 @@ refinement helps; ``sparsepose-sync`` is the full model run once per reference v
 rotations synchronised (:mod:`sparsepose_lite.model.synchronise`, a test-time departure from the
 paper). These read object-centred square crops (``crop = True``), as in training.
 
+Every learned method places every camera and says how sure it is of each: ``info["confidence"]``,
+one number in [0, 1] per camera (:mod:`sparsepose_lite.model.confidence`).
+
 ``search`` is the ground yaw search (:mod:`sparsepose_lite.search`, a departure from the paper:
 the initial poses from each view's ground instead of the regression), and ``sparsepose-search``
 SparsePose's refiner started from its poses (:mod:`sparsepose_lite.model.searched_poses`). They
@@ -26,6 +29,7 @@ from typing import Any
 import torch
 
 from .._checks import NonFiniteValues
+from ..model.confidence import ground_confidence, reference_angle_confidence
 from ..model.inference import load_model, predict_poses
 from ..model.searched_poses import search_poses
 from .base import NonFinitePoses, PoseMethod, PoseProblem, PoseResult
@@ -73,7 +77,7 @@ class _LearnedMethod(PoseMethod):
         self.seed = seed
 
     def predict(self, problem: PoseProblem) -> PoseResult:
-        return finite_result(self, lambda: self._poses(problem))
+        return finite_result(self, lambda: self._poses(problem), info=("confidence",))
 
     def _poses(self, problem: PoseProblem) -> dict[str, torch.Tensor]:
         out = predict_poses(
@@ -85,7 +89,8 @@ class _LearnedMethod(PoseMethod):
             synchronise=self.synchronise,
         )
         if self.initial_only:
-            return {"R": out["R_steps"][0], "t": out["t_steps"][0]}
+            R = out["R_steps"][0]
+            return {"R": R, "t": out["t_steps"][0], "confidence": reference_angle_confidence(R)}
         return out
 
 
@@ -122,13 +127,13 @@ class _SearchMethod(PoseMethod):
         self._search_poses = search_poses
 
     def predict(self, problem: PoseProblem) -> PoseResult:
-        return finite_result(
-            self,
-            lambda: self._search_poses(
+        def run() -> dict[str, torch.Tensor]:
+            out = self._search_poses(
                 self.model, problem.images, problem.K, refine=self.refine, seed=problem.seed
-            ),
-            info=("agreement",),
-        )
+            )
+            return {**out, "confidence": ground_confidence(out["agreement"])}
+
+        return finite_result(self, run, info=("agreement", "confidence"))
 
 
 class GroundSearch(_SearchMethod):

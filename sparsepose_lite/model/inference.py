@@ -34,6 +34,7 @@ from ..data.crops import resize_frames
 from ..data.encodings import rgb_float
 from ..files import atomic_torch_save
 from ..search.stage import SearchConfig
+from .confidence import ground_confidence, reference_angle_confidence
 from .config import CHECKPOINT_VERSION, SHIPPED_CHECKPOINT, SparsePoseConfig, config_differences
 from .pipeline import PipelineConfig, PosePipeline, split_config
 from .searched_poses import search_poses
@@ -295,8 +296,11 @@ def predict_poses(
             apply).
 
     Returns:
-        dict with ``R (C, 3, 3)`` and ``t (C, 3)`` (OpenCV world-to-camera, float32, CPU);
-        with ``return_steps`` also ``R_steps (T+1, C, 3, 3)``, ``t_steps (T+1, C, 3)``.
+        dict with ``R (C, 3, 3)`` and ``t (C, 3)`` (OpenCV world-to-camera, float32, CPU),
+        each camera's ``confidence (C,)`` in [0, 1] (:mod:`~sparsepose_lite.model.confidence`:
+        with ``synchronise`` the reference passes' agreement, with ``search`` the search's
+        agreement, else from its predicted angle from image 0); with ``return_steps`` also
+        ``R_steps (T+1, C, 3, 3)``, ``t_steps (T+1, C, 3)``.
 
     Raises:
         ValueError: fewer than 2 images, more than the model takes, a bad image (shape, dtype,
@@ -324,6 +328,10 @@ def predict_poses(
     finally:
         model.train(was_training)
     result = {"R": out["R"][0].float().cpu(), "t": out["t"][0].float().cpu()}
+    if synchronise:
+        result["confidence"] = out["confidence"][0].float().cpu()
+    else:
+        result["confidence"] = reference_angle_confidence(result["R"])
     if return_steps:
         result["R_steps"] = out["R_steps"][:, 0].float().cpu()
         result["t_steps"] = out["t_steps"][:, 0].float().cpu()
@@ -353,7 +361,7 @@ def _searched(model: PosePipeline, frames: list, K: torch.Tensor, seed: int, ret
     out = search_poses(
         model, torch.stack(frames).clamp(0, 1), K, refine=model.refiner is not None, seed=seed
     )
-    result = {"R": out["R"], "t": out["t"]}
+    result = {"R": out["R"], "t": out["t"], "confidence": ground_confidence(out["agreement"])}
     if return_steps:
         result.update(R_steps=out["R_steps"], t_steps=out["t_steps"])
     return result

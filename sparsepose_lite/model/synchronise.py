@@ -50,6 +50,7 @@ import math
 import torch
 
 from ..rotations import geodesic_angle
+from .confidence import reference_agreement
 
 __all__ = [
     "project_to_rotation",
@@ -191,7 +192,9 @@ def synchronised_poses(
 
     Returns:
         dict with ``R (B, C, 3, 3)``, ``t (B, C, 3)`` (OpenCV world-to-camera, view 0 at the
-        identity) and the single-pass ``R_single``, ``t_single`` (view 0 as the reference).
+        identity), the single-pass ``R_single``, ``t_single`` (view 0 as the reference) and
+        each view's ``confidence (B, C)`` in [0, 1], how well the reference passes agree on its
+        rotation (:func:`~sparsepose_lite.model.confidence.reference_agreement`).
     """
     R_all, t_all = all_reference_poses(model, images, K, mask, generator)
     R = synchronise_rotations(R_all, mask, sigma_deg, prior_deg, iters)
@@ -199,4 +202,5 @@ def synchronised_poses(
     t = t0 + R0[..., :, 2] - R[..., :, 2]
     t = torch.where(mask[..., None], t, torch.zeros_like(t))
     t[:, 0] = 0.0
-    return {"R": R, "t": t, "R_single": R0, "t_single": t0}
+    confidence = reference_agreement(R_all, R, mask)
+    return {"R": R, "t": t, "R_single": R0, "t_single": t0, "confidence": confidence}

@@ -72,7 +72,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def describe(poses) -> list[str]:
-    """The lines ``predict`` prints: the method and, per photo, where its camera is."""
+    """The lines ``predict`` prints: the method and, per photo, where its camera is (and, for a
+    learned method, its confidence); then one line naming the flagged photos, if any."""
     from ..cameras import camera_centers  # lazy: --help answers without torch
 
     C = len(poses.cameras)
@@ -81,7 +82,11 @@ def describe(poses) -> list[str]:
         weights = ""
     else:
         weights = " (shipped checkpoint)" if ckpt["shipped"] else f" (checkpoint {ckpt['path']})"
-    lines = [f"{poses.method}{weights}: {int(poses.registered.sum())} of {C} photos placed"]
+    flagged = poses.flagged
+    head = f"{poses.method}{weights}: {int(poses.registered.sum())} of {C} photos placed"
+    if poses.confidence_threshold is not None:
+        head += f", {len(flagged)} flagged (confidence below {poses.confidence_threshold:g})"
+    lines = [head]
     centres = camera_centers(poses.R, poses.t)
     width = max(len(c.file.name) for c in poses.cameras)
     for i, c in enumerate(poses.cameras):
@@ -90,7 +95,14 @@ def describe(poses) -> list[str]:
             if c.registered
             else "not placed"
         )
-        lines.append(f"  {i:2d} {c.file.name:<{width}}  {where}  K from {c.intrinsics_from}")
+        sure = "" if c.confidence is None else f"  confidence {c.confidence:.2f}"
+        sure += "  flagged" if c.flagged else ""
+        lines.append(f"  {i:2d} {c.file.name:<{width}}  {where}{sure}  K from {c.intrinsics_from}")
+    if flagged:
+        lines.append(
+            "flagged, probably wrong (their poses are kept in the files): "
+            + ", ".join(c.file.name for c in flagged)
+        )
     return lines
 
 

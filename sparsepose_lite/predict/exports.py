@@ -4,8 +4,11 @@
 * ``cameras.json``: per photo its file (relative to the output folder), size, ``K``, ``R``,
   ``t`` (OpenCV world-to-camera, ``K`` in pixels of the photo as stored; ``docs/conventions.md``,
   "Cameras" and "Pixel grid"; ``R`` and ``t`` are ``null`` for a camera the method could not
-  place), where its ``K`` came from and, for a pose that is a guess, its ``warning``; the
-  method, its checkpoint, the guesses and notes.
+  place), where its ``K`` came from and, for a pose that is a guess, its ``warning``; for a
+  learned method also its ``confidence`` in [0, 1] and ``flagged`` (below the threshold: the
+  pose is kept, here and in the other files, but is probably wrong), with the ``threshold`` and
+  what the number is at the top (``confidence``; ``null`` for the other methods); the method,
+  its checkpoint, the guesses and notes.
 * ``cameras.txt``, ``images.txt``, ``points3D.txt``: a COLMAP text model
   (``pycolmap.Reconstruction(folder)`` reads it): one ``PINHOLE`` camera per photo, the
   placed photos under their file names (point COLMAP's image path at the photos' folder), no
@@ -34,6 +37,7 @@ from .. import __version__
 from ..camera_conversions import colmap_from_opencv, opengl_c2w_from_opencv
 from ..files import atomic_write_bytes, dumps_json
 from ..folders import writable_folder
+from ..model.confidence import CONFIDENCE_MEANING
 from .picture import cameras_png
 from .poses import PredictedPoses
 
@@ -86,6 +90,11 @@ def cameras_json(poses: PredictedPoses, out: Path) -> dict[str, Any]:
                 "registered": c.registered,
                 "intrinsics_from": c.intrinsics_from,
                 **({"warning": c.warning} if c.warning else {}),
+                **(
+                    {"confidence": c.confidence, "flagged": c.flagged}
+                    if c.confidence is not None
+                    else {}
+                ),
             }
         )
     return {
@@ -94,10 +103,23 @@ def cameras_json(poses: PredictedPoses, out: Path) -> dict[str, Any]:
         "checkpoint": poses.checkpoint,
         "guesses": list(poses.guesses),
         "notes": list(poses.notes),
+        "confidence": _confidence_header(poses),
         "seconds": poses.seconds,
         "info": poses.info,
         "package_version": __version__,
         "cameras": cams,
+    }
+
+
+def _confidence_header(poses: PredictedPoses) -> dict[str, Any] | None:
+    """``cameras.json``'s ``confidence``: the threshold and what the number is."""
+    if poses.confidence_threshold is None:
+        return None
+    return {
+        "threshold": poses.confidence_threshold,
+        "meaning": CONFIDENCE_MEANING.get(poses.method, ""),
+        "flagged": "a camera whose confidence is below the threshold: its pose is kept but is "
+        "probably wrong (calibrated on synthetic sequences only)",
     }
 
 

@@ -28,6 +28,10 @@ class PhotoCamera:
         intrinsics_from: where ``K`` came from (``"--fov 50"``, ``"EXIF ..."``).
         warning: why this camera's pose is a guess though placed (``""``: none), e.g. the
             ground search matched nothing in its photo.
+        confidence: how sure a learned method is of this camera, in [0, 1]
+            (:mod:`sparsepose_lite.model.confidence`); ``None`` for the other methods.
+        flagged: ``True`` when ``confidence`` is below the method's threshold: the pose is
+            kept, but on synthetic sequences most such cameras were wrong.
     """
 
     file: Path
@@ -38,6 +42,8 @@ class PhotoCamera:
     registered: bool = True
     intrinsics_from: str = ""
     warning: str = ""
+    confidence: float | None = None
+    flagged: bool = False
 
 
 @dataclass
@@ -55,6 +61,8 @@ class PredictedPoses:
         seconds: the method's wall-clock time.
         info: the method's diagnostics.
         thumbnails: one small ``(h, w, 3)`` uint8 image per photo, for ``cameras.png``.
+        confidence_threshold: the confidence below which a camera is flagged (``None``: the
+            method gives no confidence).
     """
 
     cameras: list[PhotoCamera]
@@ -65,6 +73,7 @@ class PredictedPoses:
     seconds: float = 0.0
     info: dict[str, Any] = field(default_factory=dict)
     thumbnails: list[np.ndarray] = field(default_factory=list, repr=False)
+    confidence_threshold: float | None = None
 
     @property
     def K(self) -> torch.Tensor:
@@ -80,6 +89,11 @@ class PredictedPoses:
     def t(self) -> torch.Tensor:
         """``(C, 3)``."""
         return torch.stack([c.t for c in self.cameras])
+
+    @property
+    def flagged(self) -> list[PhotoCamera]:
+        """The cameras below the confidence threshold, in order."""
+        return [c for c in self.cameras if c.flagged]
 
     @property
     def registered(self) -> torch.Tensor:

@@ -24,6 +24,7 @@ from PIL import Image
 from ..baselines import PoseProblem, get_method, method_info
 from ..evaluation.run import resolve_checkpoint
 from ..folders import output_folder
+from ..model.confidence import THRESHOLDS
 from ..search.joint import SET_AGREEMENT_FLOOR, VIEW_AGREEMENT_FLOOR
 from . import DEFAULT_METHOD
 from .exports import EXPORTS, write_exports
@@ -36,6 +37,7 @@ __all__ = [
     "PhotoCamera",
     "PredictedPoses",
     "check_out_is_not_a_photo_folder",
+    "confidence_threshold",
     "predict_folder",
     "search_warnings",
     "THUMBNAIL_SIDE",
@@ -169,17 +171,30 @@ def _unused_option_notes(method, info, pose_method, checkpoint, masks) -> list[s
     return notes
 
 
+def confidence_threshold(method: str, info: dict) -> float | None:
+    """The confidence below which ``method``'s cameras are flagged
+    (:data:`~sparsepose_lite.model.confidence.THRESHOLDS`); ``None`` where its ``info`` holds
+    no ``confidence`` (the classical methods and the floors)."""
+    return THRESHOLDS.get(method) if info.get("confidence") is not None else None
+
+
 def _photo_cameras(
-    photos: list[Photo], Ks: list, sources: list[str], result, warnings: list
+    photos: list[Photo], Ks: list, sources: list[str], result, warnings: list, threshold
 ) -> list[PhotoCamera]:
     """One :class:`PhotoCamera` per photo from the method's ``result`` (``R`` (C, 3, 3),
-    ``t`` (C, 3), ``registered`` (C,)), each with its warning (or ``None``)."""
+    ``t`` (C, 3), ``registered`` (C,), any ``info["confidence"]`` (C,)), each with its warning
+    (or ``""``), flagged below ``threshold`` (``None``: never)."""
+    confidence = result.info.get("confidence") or [None] * len(photos)
     return [
-        PhotoCamera(p.path, p.size, K, R, t, bool(placed), source, warning)
-        for p, K, R, t, placed, source, warning in zip(
-            photos, Ks, result.R, result.t, result.registered, sources, warnings, strict=True
+        PhotoCamera(
+            p.path, p.size, K, R, t, bool(placed), source, warning, conf,
+            threshold is not None and conf is not None and conf < threshold,
         )
-    ]
+        for p, K, R, t, placed, source, warning, conf in zip(
+            photos, Ks, result.R, result.t, result.registered, sources, warnings, confidence,
+            strict=True,
+        )
+    ]  # fmt: skip
 
 
 def predict_folder(
@@ -240,7 +255,8 @@ def predict_folder(
     result = pose_method(problem)
     line, warned = search_warnings(result.info, photos)
     notes += [line] if line else []
-    cameras = _photo_cameras(photos, Ks, sources, result, warned)
+    threshold = confidence_threshold(method, result.info)
+    cameras = _photo_cameras(photos, Ks, sources, result, warned, threshold)
     poses = PredictedPoses(
         cameras,
         method,
@@ -250,6 +266,7 @@ def predict_folder(
         seconds=result.seconds,
         info=dict(result.info),
         thumbnails=[_thumbnail(p) for p in photos],
+        confidence_threshold=threshold,
     )
     for line in poses.guesses + poses.notes:
         warnings.warn(line, stacklevel=2)
