@@ -23,3 +23,8 @@ def test_learned_methods_wrap_a_checkpoint(tmp_path):
     assert torch.allclose(full.R.float(), ref["R"], atol=1e-5)
     assert torch.allclose(init.R.float(), ref["R_steps"][0], atol=1e-5)
     assert full.registered.all() and not torch.allclose(full.R, init.R)
+    sync = get_method("sparsepose-sync", checkpoint=str(path))(prob)
+    for result in (full, init, sync):  # one confidence in [0, 1] per camera
+        conf = result.info["confidence"]
+        assert len(conf) == 4 and all(0 <= c <= 1 for c in conf)
+    assert full.info["confidence"][0] == 1.0  # the reference, at its own pose

@@ -3,6 +3,7 @@ nothing written."""
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -37,6 +38,20 @@ def test_a_folder_of_plain_photos_gives_every_export(robot_folder, tmp_path, cap
     cams = json.loads((tmp_path / "out" / "cameras.json").read_text())
     assert cams["method"] == DEFAULT_METHOD and len(cams["guesses"]) == 1
     assert cams["checkpoint"]["shipped"] is True
+    # each camera's confidence, flagged below the threshold (the pose kept), said on the terminal
+    threshold = cams["confidence"]["threshold"]
+    assert 0 < threshold < 1 and "reference passes" in cams["confidence"]["meaning"]
+    assert all(0 <= c["confidence"] <= 1 for c in cams["cameras"])
+    assert all(c["flagged"] == (c["confidence"] < threshold) for c in cams["cameras"])
+    assert all(c["registered"] and c["R"] is not None for c in cams["cameras"])
+    flagged = [Path(c["file"]).name for c in cams["cameras"] if c["flagged"]]
+    assert flagged  # these five frames span most of the orbit: the passes disagree
+    assert f"5 of 5 photos placed, {len(flagged)} flagged (confidence below {threshold:g})" in out
+    assert out.count(" flagged  K from") == len(flagged)
+    assert (
+        f"flagged, probably wrong (their poses are kept in the files): {', '.join(flagged)}\n"
+        in out
+    )
 
 
 @pytest.mark.parametrize("method", ["opencv", "colmap"])
@@ -47,8 +62,10 @@ def test_a_classical_method_runs_on_full_frames(robot_folder, tmp_path, capsys, 
     )
     assert code == 0, err
     assert out.startswith(f"{method}: ") and err == []  # no crop, no guess
+    assert "flagged" not in out and "confidence" not in out
     cams = json.loads((tmp_path / "out" / "cameras.json").read_text())
     assert cams["method"] == method and cams["checkpoint"] is None
+    assert cams["confidence"] is None and not any("confidence" in c for c in cams["cameras"])
 
 
 def test_mixed_sizes_are_allowed_each_with_its_K(tmp_path, capsys):

@@ -129,3 +129,40 @@ def test_a_failed_export_leaves_the_earlier_files_whole(tmp_path, monkeypatch):
         exports.write_exports(poses, out)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert sorted(before) == sorted(exports.EXPORTS)
+
+
+def test_cameras_json_holds_each_confidence_and_flag_and_keeps_flagged_poses(tmp_path):
+    from dataclasses import replace
+
+    from sparsepose_lite.predict.cli import describe
+
+    poses = made_poses(tmp_path)
+    poses.cameras = [
+        replace(c, confidence=conf, flagged=conf < 0.5)
+        for c, conf in zip(poses.cameras, (1.0, 0.25, 0.75), strict=True)
+    ]
+    poses.confidence_threshold = 0.5
+    out = tmp_path / "out"
+    exports.write_exports(poses, out)
+    cams = json.loads((out / "cameras.json").read_text())
+    assert cams["confidence"]["threshold"] == 0.5 and "synthetic" in cams["confidence"]["flagged"]
+    assert [(c["confidence"], c["flagged"]) for c in cams["cameras"]] == [
+        (1.0, False), (0.25, True), (0.75, False)
+    ]  # fmt: skip
+    assert cams["cameras"][1]["registered"] and cams["cameras"][1]["R"] is not None
+    assert len(json.loads((out / "transforms.json").read_text())["frames"]) == 3
+    assert "p1.png" in (out / "images.txt").read_text()
+    lines = describe(poses)
+    assert lines[0] == "test-method: 3 of 3 photos placed, 1 flagged (confidence below 0.5)"
+    assert "confidence 0.25  flagged  K from test" in lines[2]
+    assert lines[-1] == "flagged, probably wrong (their poses are kept in the files): p1.png"
+
+
+def test_a_method_without_confidence_writes_none_and_prints_no_flags(tmp_path):
+    from sparsepose_lite.predict.cli import describe
+
+    poses = made_poses(tmp_path)
+    cams = exports.cameras_json(poses, tmp_path)
+    assert cams["confidence"] is None and not any("flagged" in c for c in cams["cameras"])
+    lines = describe(poses)
+    assert lines[0] == "test-method: 3 of 3 photos placed" and len(lines) == 4

@@ -138,6 +138,12 @@ def test_the_search_warns_when_it_finds_no_ground(
     cameras = json.loads((out / "cameras.json").read_text())
     assert rc == 0 and len(cameras["info"]["agreement"]) == 5
     flagged = [c for c in cameras["cameras"] if "warning" in c]
+    # the confidence is the agreement clipped to [0, 1], flagged where the search warns
+    agreement = cameras["info"]["agreement"]
+    assert [c["confidence"] for c in cameras["cameras"]] == [min(max(a, 0), 1) for a in agreement]
+    assert [c["flagged"] for c in cameras["cameras"]] == [
+        ("warning" in c) for c in cameras["cameras"]
+    ]
     if warns:
         assert len(warned) == 1 and warned[0].startswith("sparsepose-lite predict: warning: the")
         assert "found no ground to match" in warned[0]
