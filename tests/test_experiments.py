@@ -140,3 +140,15 @@ def test_the_correspondence_probe_reads_a_pretrained_encoder_file(tmp_path):
     images = torch.rand(3, 3, 32, 32)
     with torch.no_grad():
         torch.testing.assert_close(encoder_file(tmp_path / "enc.pt")(images)[0], net(images)[0])
+
+
+@pytest.mark.slow
+def test_camera_confidence_scores_every_learned_method(capsys):
+    driver("camera_confidence")(["--sequences", "1", "--views", "3"])
+    out = capsys.readouterr().out
+    methods = ("sparsepose", "init", "sparsepose-sync", "search", "sparsepose-search")
+    for method in methods:  # 8 test categories x 1 sequence x 2 windows x 3 cameras
+        assert f"\n{method}: 48 cameras, " in out
+    aurocs = [float(v) for v in re.findall(r"AUROC ([\d.]+)", out)]
+    assert len(aurocs) == 11 and all(0 <= v <= 1 for v in aurocs)
+    assert out.count("  threshold: ") == len(methods)
