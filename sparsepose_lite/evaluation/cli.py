@@ -45,6 +45,14 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="sequences per category (default: %(default)s)",
     )
+    parser.add_argument(
+        "--frame-window",
+        type=int,
+        default=None,
+        metavar="W",
+        help="short arcs: each sequence's C views from W consecutive frames, W >= C "
+        "(default: evenly spaced over the whole sequence)",
+    )
     parser.add_argument("--out", required=True, help="output folder; an existing one is resumed")
     parser.add_argument(
         "--categories", nargs="+", default=None, help="a subset of the root's categories"
@@ -75,6 +83,7 @@ def main(args: argparse.Namespace) -> int:
         categories=args.categories,
         seed=args.seed,
         progress=not args.quiet,
+        frame_window=args.frame_window,
     )
     print(markdown_tables(summary).split("## All metrics")[0].rstrip())
     print(f"wrote {Path(args.out) / 'metrics.csv'}, summary.json, metrics.md")

@@ -9,7 +9,9 @@ gave a method:
   least C frames (or N in all, taken from the categories in turn).
 * Views: RelPose's uniform protocol -- C evenly spaced frames with a start offset and a view
   order drawn from a fixed per-sequence seed (:class:`~sparsepose_lite.data.CO3DDataset` in
-  ``mode="eval"``): every method and every run sees the same C frames in the same order.
+  ``mode="eval"``): every method and every run sees the same C frames in the same order. With
+  a ``frame_window`` W (short arcs), the C frames are drawn instead from W consecutive frames
+  of the sequence (a window and frames fixed per sequence, as the view order is).
 * Images: object-centred square crops at the method's ``image_size`` for methods that want
   them (``crop``; the learned model) or ignore the pixels (the floors, at
   :data:`DEFAULT_CROP_SIZE`); full frames at ``image_size`` for the others
@@ -25,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from ..data import co3d
+from ..data.windows import check_frame_window
 from .frames import FrameSource
 
 # data.dataset and baselines' PoseProblem (they import torch) load inside the functions: this module
@@ -83,14 +86,23 @@ class EvaluationProblems:
         root: the root.
         categories: a subset of its categories (default: all, sorted).
         seed: the evaluation seed.
+        frame_window: draw each case's views from this many consecutive frames (short arcs);
+            ``None`` (the default): evenly spaced over the whole sequence.
     """
 
     def __init__(
-        self, root: str | Path, categories: list[str] | None = None, seed: int = 0
+        self,
+        root: str | Path,
+        categories: list[str] | None = None,
+        seed: int = 0,
+        frame_window: int | None = None,
     ) -> None:
         self.root = Path(root)
         self.categories = list(categories) if categories else co3d.list_categories(self.root)
         self.seed = int(seed)
+        self.frame_window = check_frame_window(frame_window, "frame_window")
+        if isinstance(self.frame_window, tuple):
+            raise ValueError(f"frame_window: one window, not a mix, got {frame_window!r}")
         self.frames = FrameSource(self.root)
         self._datasets: dict[tuple[int, int], Any] = {}
         self._case: EvaluationCase | None = None
@@ -107,7 +119,9 @@ class EvaluationProblems:
                 num_views=views,
                 image_size=size,
                 mode="eval",
+                protocol=None if self.frame_window is None else "random",
                 seed=self.seed,
+                frame_window=self.frame_window,
                 check_files=False,
             )
         return self._datasets[views, size]

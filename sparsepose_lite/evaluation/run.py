@@ -102,6 +102,27 @@ def root_categories(root: Path, categories: Sequence[str] | None) -> list[str]:
     return cats
 
 
+def readable_categories(root: Path, categories: Sequence[str]) -> list[str]:
+    """Those of ``categories`` whose annotations parse and whose images all exist; each other
+    one is named in one warning (its problem) and left out.
+
+    Raises:
+        ValueError: none of them is readable (the first one's problem named).
+    """
+    kept, problems = [], []
+    for c in categories:
+        try:
+            co3d.load_category(root, c, check_files=True)
+        except (ValueError, OSError) as err:
+            problems.append(f"{c}: {err}")
+            warnings.warn(f"category {c} skipped: {err}", stacklevel=2)
+        else:
+            kept.append(c)
+    if not kept:
+        raise ValueError(f"{root}: no readable category; {problems[0]}")
+    return kept
+
+
 def describe_categories(categories: Sequence[str]) -> str:
     """What a root's categories are, for the reports: their names and, for the synthetic
     world's, whether they are its held-out ones.
@@ -279,6 +300,7 @@ def evaluate(
     seed: int = 0,
     method_options: dict[str, dict] | None = None,
     progress: bool = True,
+    frame_window: int | None = None,
 ) -> dict:
     """Run the protocol of :mod:`sparsepose_lite.evaluation`; return the summary (also written
     to ``out``).
@@ -295,6 +317,8 @@ def evaluate(
         seed: the evaluation seed (view choice and order, methods' randomness).
         method_options: extra keyword arguments per method name.
         progress: show a tqdm bar.
+        frame_window: each case's views from this many consecutive frames (short arcs;
+            :class:`~.problems.EvaluationProblems`); ``None``: the whole sequence.
 
     Returns:
         ``summary.json``'s content: ``config``, ``methods``, ``views``, ``holds`` (what the
@@ -312,7 +336,12 @@ def evaluate(
     if ckpt:
         _check_views_fit(ckpt["path"], views)
     ckpt_sha = ckpt["sha256"] if ckpt else None
-    cats = root_categories(root, categories)
+    if frame_window is not None and frame_window < max(views):
+        raise ValueError(
+            f"--frame-window {frame_window} is smaller than C = {max(views)}: "
+            f"give a window of at least {max(views)} frames"
+        )
+    cats = readable_categories(root, root_categories(root, categories))
 
     out.mkdir(parents=True, exist_ok=True)
     config = {
@@ -320,12 +349,14 @@ def evaluate(
         "data": recorded_path(root, out),
         "seed": int(seed),
     }
+    if frame_window is not None:  # absent for the whole sequence, as before windows existed
+        config["frame_window"] = int(frame_window)
     check_resume_manifest(out / CONFIG, config, "an evaluation", indent=1, paths=["data"])
     done = {record_key(r): r for r in read_jsonl(out / RECORDS)}
     options = method_options or {}
     weights = ckpt["path"] if ckpt else None
     models = {m: get_method(m, checkpoint=weights, **options.get(m, {})) for m in methods}
-    problems = EvaluationProblems(root, cats, seed)
+    problems = EvaluationProblems(root, cats, seed, frame_window)
     selected, tasks = plan_tasks(problems, methods, views, sequences, done, ckpt_sha)
 
     def run(case: EvaluationCase, name: str, log) -> dict[str, Any]:
