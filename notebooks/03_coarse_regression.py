@@ -20,7 +20,8 @@
 # it into one vector, lets the C vectors exchange information in a transformer, and regresses a
 # rotation and a translation for every view. The second stage (notebook 04) refines that
 # estimate. This notebook builds the first stage piece by piece and trains one live, on the
-# synthetic world, in about two CPU minutes.
+# synthetic world, in under a CPU minute, then repeats that run with the controls that say
+# where its accuracy comes from.
 #
 # **What you will learn**
 #
@@ -30,7 +31,8 @@
 # 2. Why the first view is the reference: camera 0 is the identity by definition, and the
 #    loss compares the other cameras in that canonical frame.
 # 3. How to train the initializer on short arcs of the world, and how to tell whether it has
-#    learned anything: its held-out accuracy against two floors that never look at the images.
+#    learned anything: its held-out accuracy against two floors that never look at the images,
+#    and against the same run on a random encoder, and on each view encoded alone.
 # 4. What it gets wrong as the views spread beyond what it was trained on: the signed angle of
 #    the turn between two views.
 #
@@ -44,9 +46,13 @@
 # > output is read as an offset from the camera that looks at the canonical centre
 # > (`init_translation="look_at"`, section 1). `T_init` is also smaller than the paper's (2
 # > layers of width 256; the paper's table: 4 of 768, DINO's width). The live model reuses
-# > the shipped checkpoint's encoder, frozen (the paper freezes DINO, which was pretrained
-# > elsewhere); only `T_init`, the index embedding and the heads are trained here, and only
-# > on short arcs.
+# > the shipped checkpoint's encoder, frozen, and trains only `T_init`, the index embedding
+# > and the heads, on short arcs. That is *not* the paper's frozen DINO: DINO was pretrained
+# > elsewhere, without poses, while this encoder was trained end to end with the pose loss,
+# > on this world's train categories, beside the shipped model's own `T_init` (the model
+# > card, `sparsepose_lite/checkpoints/MODEL_CARD.md`). Its global vectors already carry each
+# > view's pose relative to the reference, and the live run learns to read them out; the
+# > controls of section 3 measure how much of its accuracy is the encoder's.
 #
 # Everything comes from the installed package; about two minutes on a 2-core CPU.
 
@@ -280,6 +286,7 @@ print(
 # pair of images never changes; it is computed once, for three choices of reference per
 # sequence, and training reads those vectors. Each step draws 16 sequences, a reference, and
 # C in 3..9 other views in random order; their targets are canonicalised for that list.
+# `cache_features` also serves the controls below, which feed the encoder each view alone.
 
 # %%
 N_SEQ, N_REF, V = 192, 3, 9
@@ -289,12 +296,33 @@ train_ds = OnTheFlyDataset(
     seed=0, frame_window=15,
 )  # fmt: skip
 train = [train_ds[i] for i in range(N_SEQ)]
-feats = torch.zeros(N_SEQ, N_REF, V, cfg.global_dim)  # [n, r, i]: view i paired with view r
-with torch.no_grad():
-    for n, s in enumerate(train):
-        for r in range(N_REF):
-            pair = torch.cat([s["images"], s["images"][r : r + 1].expand(V, -1, -1, -1)], dim=1)
-            feats[n, r] = model.encoder(pair)[1]
+
+
+def encoder_input(images, pairing, ref=0):
+    """The encoder's input for the views ``images (V, 3, H, W)``: each stacked with view
+    ``ref`` (``"paired"``, as the model does), alone (``"single"``, 3 channels, the paper's
+    input) or stacked with itself (``"self"``: each view alone, through a 6-channel encoder)."""
+    if pairing == "single":
+        return images
+    other = images if pairing == "self" else images[ref : ref + 1].expand_as(images)
+    return torch.cat([images, other], dim=1)
+
+
+def cache_features(encoder, pairing="paired"):
+    """Global vectors ``(N_SEQ, N_REF, V, 256)`` of the training views, ``[n, r, i]``: view
+    i of sequence n with view r as the reference (the same for every r unless paired)."""
+    out = torch.zeros(N_SEQ, N_REF, V, cfg.global_dim)
+    with torch.no_grad():
+        for n, s in enumerate(train):
+            if pairing != "paired":  # no reference in the input: the same vectors for every r
+                out[n] = encoder(encoder_input(s["images"], pairing))[1]
+                continue
+            for r in range(N_REF):
+                out[n, r] = encoder(encoder_input(s["images"], pairing, r))[1]
+    return out
+
+
+feats = cache_features(model.encoder)
 R_world = torch.stack([s["R"] for s in train]).double()
 t_world = torch.stack([s["t"] for s in train]).double()
 print(f"features {tuple(feats.shape)} of {N_SEQ} sequences in {time.perf_counter() - t0:.0f} s")
@@ -305,7 +333,7 @@ with torch.no_grad():
 assert torch.allclose(g0[0], feats[0, 0], atol=1e-5)
 
 
-def draw_batch(gen, batch_size=16):
+def draw_batch(feats, gen, batch_size=16):
     """Cached global vectors ``(B, 9, 256)`` and canonical targets of a random batch: per
     sequence a reference r and C - 1 other views in random order (padded to 9)."""
     n = torch.randint(N_SEQ, (batch_size,), generator=gen)
@@ -364,40 +392,53 @@ with torch.no_grad():
     test15_glob = model.encode(test15["images"], test15["mask"])[1]  # frozen: computed once
 
 
-def heldout_rra():
-    model.eval()
+def heldout_rra(m, test_glob):
+    """Held-out RRA@15 of ``m``'s initializer on the cached test vectors."""
+    m.eval()
     with torch.no_grad():
-        R_, t_, _ = init(test15_glob, test15["mask"])
-    model.train()
+        R_, t_, _ = m.initializer(test_glob, test15["mask"])
+    m.train()
     return score(test15, test15_cats, R_, t_)
 
 
 # %% [markdown]
 # **The loop.** Adam at the paper's learning rate (1e-4), gradients clipped at norm 1 as the
 # package's training does, a fixed number of steps (so the result is the same on every
-# machine, however fast), and the held-out score every so often.
+# machine, however fast), and the held-out score every so often. The batches depend only on
+# the generator's seed, so every run below sees the same ones.
+
 
 # %%
-STEPS = 2400
-eval_at = [0, 10, 25, 50, 100, 200, 400, 600, 800, 1200, 1600, 2000, 2400]
+def train_live(m, feats, test_glob, steps, eval_at, seed=0):
+    """Train ``m``'s initializer on cached vectors ``feats`` for ``steps`` steps.
+
+    Returns:
+        The held-out RRA@15 at each step of ``eval_at`` (and 0), and the loss of every step.
+    """
+    opt = torch.optim.Adam([p for p in m.parameters() if p.requires_grad], lr=1e-4)
+    gen = torch.Generator().manual_seed(seed)
+    curve, losses = {0: heldout_rra(m, test_glob)}, []
+    m.train()
+    for step in range(1, steps + 1):
+        x, target = draw_batch(feats, gen)
+        R_, t_, _ = m.initializer(x, target["mask"])
+        loss, _ = m.loss_fn({"R_steps": R_[None], "t_steps": t_[None]}, target)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(m.initializer.parameters(), 1.0)
+        opt.step()
+        losses.append(float(loss.detach()))
+        if step in eval_at:
+            curve[step] = heldout_rra(m, test_glob)
+    return curve, losses
+
+
+STEPS = 1200
+eval_at = [10, 25, 50, 100, 200, 400, 600, 800, 1000, 1200]
 model = live_model()  # the same start whatever ran before
 init = model.initializer
-opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-4)
-gen = torch.Generator().manual_seed(0)
-curve, losses = {0: heldout_rra()}, []
 t0 = time.perf_counter()
-model.train()
-for step in range(1, STEPS + 1):
-    x, target = draw_batch(gen)
-    R_, t_, _ = init(x, target["mask"])
-    loss, logs = model.loss_fn({"R_steps": R_[None], "t_steps": t_[None]}, target)
-    opt.zero_grad(set_to_none=True)
-    loss.backward()
-    torch.nn.utils.clip_grad_norm_(init.parameters(), 1.0)
-    opt.step()
-    losses.append(float(loss.detach()))
-    if step in eval_at:
-        curve[step] = heldout_rra()
+curve, losses = train_live(model, feats, test15_glob, STEPS, eval_at)
 train_seconds = time.perf_counter() - t0
 print(f"{STEPS} steps in {train_seconds:.0f} s; held-out RRA@15 by step:")
 print({k: round(100 * v, 1) for k, v in curve.items()})
@@ -428,7 +469,7 @@ plt.show()
 # the identity floor. Within a few hundred steps it is far above both floors, on categories it
 # never saw. The frozen encoder does much of the work: it was trained, with the shipped
 # model's own initializer, to put the relative pose of each view into its global vector, and
-# what is learned here is to read it out.
+# what is learned here is to read it out (the controls below measure how much).
 #
 # The package's own scorer, `heldout_metrics`, renders the same sequences again and scores
 # the whole model; it must agree with the cached evaluation above.
@@ -442,6 +483,77 @@ print(
 assert math.isclose(final["rra@15"], curve[STEPS], abs_tol=1e-6)
 margin = final["rra@15"] - max(floor15.values())
 assert margin > 0.15, margin  # at least 15 points above both floors
+
+# %% [markdown]
+# ### Controls: what the encoder brings, and the paired input
+#
+# The live run reads out an encoder that was trained for poses. Three controls repeat it,
+# from the same fresh heads, on the same batches and held-out sequences, with other vectors:
+#
+# * **random encoder, paired**: a randomly initialised CNN of the same shape, frozen, fed each
+#   view stacked with the reference. The gap to the live run is what the shipped encoder's
+#   training brings.
+# * **random encoder, single**: the same, each view alone (3 channels), the paper's input.
+#   Beside the previous arm it compares the two inputs with nothing learned in the encoder.
+# * **shipped encoder, each view alone**: the shipped encoder fed each view stacked with
+#   itself (as view 0 always is), so that `T_init` has to compare per-view vectors, as in the
+#   paper.
+#
+# Each arm caches its vectors once and trains for `CONTROL_STEPS` steps; the live run's
+# score at that step is its own arm. The comparison is at this budget, a fraction of a CPU
+# minute per arm on 192 sequences, and says nothing about longer training.
+
+# %%
+CONTROL_STEPS = 400  # the budget of every arm
+assert CONTROL_STEPS in curve and bool(test15["mask"].all())  # 7 real views per sequence
+
+
+def control_arm(pairing, random_encoder, seed=0):
+    """The live run for ``CONTROL_STEPS`` steps on other vectors: the held-out RRA@15 curve."""
+    if random_encoder:  # a randomly initialised CNN, frozen, with 3 input channels if single
+        torch.manual_seed(seed)
+        inputs = "single" if pairing == "single" else "paired"
+        m = SparsePose(cfg.replace(encoder_input=inputs), load_encoder_weights=False)
+    else:
+        m = live_model(seed)
+    with torch.no_grad():
+        test_glob = torch.stack([m.encoder(encoder_input(x, pairing))[1] for x in test15["images"]])
+    return train_live(m, cache_features(m.encoder, pairing), test_glob, CONTROL_STEPS,
+                      [100, 200, CONTROL_STEPS], seed)[0]  # fmt: skip
+
+
+t0 = time.perf_counter()
+controls = {
+    "shipped encoder, paired (the live run)": curve[CONTROL_STEPS],
+    "random encoder, paired": control_arm("paired", random_encoder=True)[CONTROL_STEPS],
+    "random encoder, single": control_arm("single", random_encoder=True)[CONTROL_STEPS],
+    "shipped encoder, each view alone": control_arm("self", random_encoder=False)[CONTROL_STEPS],
+}
+control_seconds = time.perf_counter() - t0
+print(f"held-out RRA@15 after {CONTROL_STEPS} steps (the controls: {control_seconds:.0f} s):")
+for name, v in {**controls, **{f"{k} floor": v for k, v in floor15.items()}}.items():
+    print(f"  {name:40s} {100 * v:5.1f} %")
+live_at_budget = controls.pop("shipped encoder, paired (the live run)")
+for name, v in controls.items():
+    assert live_at_budget - v > 0.2, name  # the trained, paired encoder: 20 points above each
+    assert v < floor15["identity"] + 0.1, name  # and none lifts off the identity floor
+
+# %% [markdown]
+# No control leaves the identity floor at this budget, where the live run is far above it
+# after the same steps. The live model's accuracy is the shipped encoder's, read out: a
+# random encoder's vectors, paired or single, give `T_init` nothing it learns to use in these
+# steps, and the shipped encoder given each view alone gives nothing either. Its pose
+# information comes from seeing each view beside the reference, not from per-view vectors
+# that `T_init` could compare.
+#
+# What the controls do *not* show is that the paired input beats the paper's single input
+# when each encoder is trained: with random encoders the two inputs score alike here, and
+# training an encoder takes longer than a notebook. The research log (`docs/learnability.md`,
+# sections 2 and 3) trained both: every single-input run stayed at the identity floor, and
+# the first run that learned used the paired input, but it also changed the loss and the
+# length of the arcs, so the log does not isolate the input either. The package keeps the
+# paired input because it is the variant that learned on a CPU, not because a comparison at
+# equal training measured it better.
 
 # %% [markdown]
 # ## 4. What it gets wrong as the views spread
@@ -548,8 +660,10 @@ print(f"notebook so far: {time.perf_counter() - notebook_start:.0f} s")
 #   regresses a quaternion and a translation per view. Camera 0 is the identity by definition.
 # * The targets are the cameras in the canonical frame of the list of views, so the loss
 #   compares like with like whatever the world frame.
-# * Trained for about two CPU minutes on a frozen encoder, it beats the identity and random
-#   floors on held-out categories by a wide margin on the arcs it was trained on.
+# * Trained for under a CPU minute on the shipped encoder, frozen, it beats the identity and
+#   random floors on held-out categories by a wide margin on the arcs it was trained on. That
+#   encoder was trained for poses: on a random encoder, paired or single, or on the shipped
+#   encoder fed each view alone, the same run stays at the identity floor at the same budget.
 # * As the views spread beyond those arcs its accuracy falls: the angle of the turn it
 #   predicts stays within the range it was trained on.
 #
