@@ -504,7 +504,7 @@ assert margin > 0.15, margin  # at least 15 points above both floors
 # minute per arm on 192 sequences, and says nothing about longer training.
 
 # %%
-CONTROL_STEPS = 400  # the budget of every arm
+CONTROL_STEPS = 200  # the budget of every arm
 assert CONTROL_STEPS in curve and bool(test15["mask"].all())  # 7 real views per sequence
 
 
@@ -519,7 +519,7 @@ def control_arm(pairing, random_encoder, seed=0):
     with torch.no_grad():
         test_glob = torch.stack([m.encoder(encoder_input(x, pairing))[1] for x in test15["images"]])
     return train_live(m, cache_features(m.encoder, pairing), test_glob, CONTROL_STEPS,
-                      [100, 200, CONTROL_STEPS], seed)[0]  # fmt: skip
+                      [100, CONTROL_STEPS], seed)[0]  # fmt: skip
 
 
 t0 = time.perf_counter()
