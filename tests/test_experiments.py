@@ -1,6 +1,7 @@
 """The research drivers kept in ``docs/experiments/`` run as their README and the model card
 give them (here on fewer sequences) and print their tables."""
 
+import json
 import math
 import re
 import runpy
@@ -152,3 +153,28 @@ def test_camera_confidence_scores_every_learned_method(capsys):
     aurocs = [float(v) for v in re.findall(r"AUROC ([\d.]+)", out)]
     assert len(aurocs) == 11 and all(0 <= v <= 1 for v in aurocs)
     assert out.count("  threshold: ") == len(methods)
+
+
+def test_real_confidence_splits_the_cameras_by_set_and_threshold(tmp_path, capsys):
+    from sparsepose_lite.files import atomic_write_text
+    from sparsepose_lite.rotations import axis_angle_to_matrix
+
+    R_gt = torch.eye(3).expand(3, 3, 3)
+    wrong = R_gt.clone()
+    wrong[2] = axis_angle_to_matrix(torch.tensor([0.0, 0.0, 1.2]))  # camera 2 off by 69 deg
+    records = [
+        {"method": "sparsepose-sync", "category": "apple", "R": wrong.tolist(),
+         "R_gt": R_gt.tolist(), "info": {"confidence": [0.9, 0.8, 0.3]}},
+        {"method": "sparsepose-sync", "category": "statue", "R": R_gt.tolist(),
+         "R_gt": R_gt.tolist(), "info": {"confidence": [0.9, 0.9, 0.9]}},
+        {"method": "opencv", "category": "apple", "R": R_gt.tolist(), "R_gt": R_gt.tolist(),
+         "info": {}},
+    ]  # fmt: skip
+    atomic_write_text(tmp_path / "records.jsonl", "".join(json.dumps(r) + "\n" for r in records))
+    atomic_write_text(tmp_path / "evaluate.json", json.dumps({"frame_window": 8}))
+    driver("real_confidence")([str(tmp_path)])
+    rows = [r for r in capsys.readouterr().out.splitlines() if "sparsepose-sync" in r]
+    assert len(rows) == 2  # one per set; opencv has no confidence
+    report, tune = (r.split(" | ") for r in rows)
+    assert report[2:5] == ["3", "66.7 %", "1.000"] and report[-2:] == ["100.0 % (2)", "0.0 % (1) |"]
+    assert tune[2:5] == ["3", "100.0 %", "-"] and tune[-1] == "- |"

@@ -5,10 +5,7 @@
 same checkpoint's initial estimate alone -- the comparison behind the paper's claim that
 refinement helps; ``sparsepose-sync`` is the full model run once per reference view, its
 rotations synchronised (:mod:`sparsepose_lite.model.synchronise`, a test-time departure from the
-paper). These read object-centred square crops (``crop = True``), as in training; with
-``crop_source="view-head"`` they read full frames as stored and crop them themselves, to the
-box of the object mask the search stage's view head predicts
-(:func:`sparsepose_lite.model.searched_poses.view_head_crops`; a checkpoint with a search stage).
+paper). These read object-centred square crops (``crop = True``), as in training.
 
 Every learned method places every camera and says how sure it is of each: ``info["confidence"]``,
 one number in [0, 1] per camera (:mod:`sparsepose_lite.model.confidence`).
@@ -34,7 +31,7 @@ import torch
 from .._checks import NonFiniteValues
 from ..model.confidence import ground_confidence, reference_angle_confidence
 from ..model.inference import load_model, predict_poses
-from ..model.searched_poses import search_poses, view_head_crops
+from ..model.searched_poses import search_poses
 from .base import NonFinitePoses, PoseMethod, PoseProblem, PoseResult
 
 
@@ -68,41 +65,25 @@ def finite_result(
     return PoseResult(R, t, torch.ones(R.shape[0], dtype=torch.bool), info=kept)
 
 
-#: Where a learned method's crops come from: the crops it is given, or its own from full frames.
-CROP_SOURCES = ("given", "view-head")
-
-
 class _LearnedMethod(PoseMethod):
     crop = True
     initial_only = False
     synchronise = False
 
-    def __init__(self, checkpoint: str, seed: int = 0, crop_source: str = "given") -> None:
-        if crop_source not in CROP_SOURCES:
-            raise ValueError(f"crop_source: one of {', '.join(CROP_SOURCES)}, got {crop_source!r}")
+    def __init__(self, checkpoint: str, seed: int = 0) -> None:
         self.model = load_model(checkpoint)
         self.checkpoint = checkpoint
         self.image_size = self.model.cfg.image_size
         self.seed = seed
-        self.crop_source = crop_source
-        if crop_source == "view-head":
-            if self.model.search is None:
-                raise ValueError(
-                    f"{checkpoint}: crop_source='view-head' needs a checkpoint with a search stage"
-                )
-            self.crop, self.image_size = False, None  # full frames as stored
 
     def predict(self, problem: PoseProblem) -> PoseResult:
         return finite_result(self, lambda: self._poses(problem), info=("confidence",))
 
     def _poses(self, problem: PoseProblem) -> dict[str, torch.Tensor]:
-        images, K = problem.images, problem.K
-        if self.crop_source == "view-head":
-            images, K = view_head_crops(self.model, images, K, self.model.cfg.image_size)
         out = predict_poses(
             self.model,
-            images,
-            K,
+            problem.images,
+            problem.K,
             return_steps=self.initial_only,
             seed=problem.seed,
             synchronise=self.synchronise,

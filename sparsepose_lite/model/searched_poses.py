@@ -17,66 +17,12 @@ estimate (``predict_poses`` without ``search``).
 
 from __future__ import annotations
 
-import contextlib
-
 import torch
 import torch.nn.functional as F
 
-from ..cameras import crop_resize_intrinsics
-from ..data.crops import assemble_views, crop_resize, resize_frames, square_box
+from ..data.crops import assemble_views, resize_frames
 
-__all__ = ["search_poses", "view_head_crops"]
-
-
-@contextlib.contextmanager
-def _in_eval_mode(model):
-    """``model`` in eval mode for the block, then back in its mode."""
-    was_training = model.training
-    model.eval()
-    try:
-        yield
-    finally:
-        model.train(was_training)
-
-
-def _full_size(object_prob: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
-    """The view head's ``object_prob (C, 1, S, S)`` resized to ``frames (C, 3, H, W)``."""
-    return F.interpolate(object_prob.float().cpu(), size=frames.shape[-2:], mode="bilinear")
-
-
-@torch.no_grad()
-def view_head_crops(
-    model, frames: torch.Tensor, K: torch.Tensor, size: int
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Object-centred square crops of C full frames, boxed by the view head's object masks
-    (:func:`sparsepose_lite.data.crops.square_box` with its defaults, as training crops are),
-    the crops a learned method reads when no masks are given.
-
-    Args:
-        model: a :class:`~sparsepose_lite.model.pipeline.PosePipeline` with a search stage.
-        frames: ``(C, 3, H, W)`` full frames, float RGB in [0, 1].
-        K: ``(C, 3, 3)`` their pixel intrinsics.
-        size: the crops' side.
-
-    Returns:
-        ``images (C, 3, size, size)`` and their ``K (C, 3, 3)`` (float32).
-    """
-    if getattr(model, "search", None) is None:
-        raise ValueError("this model has no search stage (train one: train --stage view-head)")
-    device = next(model.parameters()).device
-    S = model.search.cfg.image_size
-    small, K_small = resize_frames(frames.float(), K, (S, S))
-    with _in_eval_mode(model):
-        prob = model.search.view_geometry(small.to(device), K_small.to(device))["object_prob"]
-    masks = _full_size(prob, frames)
-    boxes = torch.stack(
-        [square_box(m[0], where=f"the view head's mask of view {i}") for i, m in enumerate(masks)]
-    )
-    images = torch.stack(
-        [crop_resize(f, b, size) for f, b in zip(frames.float(), boxes, strict=True)]
-    )
-    Kc = crop_resize_intrinsics(K.double(), boxes.double(), (size, size))
-    return images.clamp(0, 1), Kc.float()
+__all__ = ["search_poses"]
 
 
 @torch.no_grad()
@@ -110,7 +56,9 @@ def search_poses(
         S = model.search.cfg.image_size
         small, K_small = resize_frames(frames.float(), K, (S, S))
         found = model.search(small.to(device), K_small.to(device))
-        masks = _full_size(found["object_prob"], frames)
+        masks = F.interpolate(
+            found["object_prob"].float().cpu(), size=frames.shape[-2:], mode="bilinear"
+        )
         crops = assemble_views(
             frames.float(),
             masks,

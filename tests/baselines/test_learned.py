@@ -28,39 +28,3 @@ def test_learned_methods_wrap_a_checkpoint(tmp_path):
         conf = result.info["confidence"]
         assert len(conf) == 4 and all(0 <= c <= 1 for c in conf)
     assert full.info["confidence"][0] == 1.0  # the reference, at its own pose
-
-
-def test_view_head_crops_are_the_box_of_the_heads_mask(tmp_path, monkeypatch):
-    from sparsepose_lite.model import PipelineConfig, PosePipeline
-    from sparsepose_lite.model.searched_poses import view_head_crops
-    from sparsepose_lite.search import SearchConfig
-
-    torch.manual_seed(0)
-    pipe = PosePipeline.build(PipelineConfig(tiny_config(refine_steps=1), SearchConfig()))
-    path = tmp_path / "p.pt"
-    save_model(pipe, path)
-    method = get_method("sparsepose-sync", checkpoint=str(path), crop_source="view-head")
-    assert method.crop is False  # full frames, cropped by the method itself
-    frames = torch.rand(3, 3, 96, 160)
-    frames[:, :, 30:60, 100:130] = 1.0
-    K = intrinsics_matrix(80.0, 80.0, 79.5, 47.5).expand(3, 3, 3)
-    S = pipe.search.cfg.image_size
-    prob = torch.zeros(3, 1, S, S)
-    prob[:, :, 20:40, 40:52] = 1.0  # (x 100-130, y 30-60) of the 160 x 96 frame, on S x S
-
-    def head(images, K):
-        return {"object_prob": prob}
-
-    monkeypatch.setattr(method.model.search, "view_geometry", head)
-    crops, Kc = view_head_crops(method.model, frames, K, 32)
-    assert crops.shape == (3, 3, 32, 32) and Kc.shape == (3, 3, 3)
-    assert crops[:, :, 4:28, 4:28].min() > 0.9  # the bright square fills the crop, less margin
-    # the crop's K maps the box: its centre (pixel 115, 45 of the frame) to the crop's centre
-    centre = (
-        Kc[0].double()
-        @ torch.linalg.inv(K[0].double())
-        @ torch.tensor([114.5, 44.5, 1.0], dtype=torch.float64)
-    )
-    assert torch.allclose(centre[:2] / centre[2], torch.tensor([15.5, 15.5]).double(), atol=1.0)
-    result = method(PoseProblem(images=frames, K=K, seed=0))
-    assert result.registered.all() and len(result.info["confidence"]) == 3
