@@ -2,15 +2,15 @@
 
 A record holds what was scored and how: the method, C, the category and sequence, the frames
 (``frame_numbers``, in the order the method saw them), the input size, the metrics
-(:data:`sparsepose_lite.metrics.METRIC_KEYS`, ``registered``), the method's seconds and
-``info`` (a learned method's holds ``confidence``, one number in [0, 1] per camera in the
-order of ``frame_numbers``: :mod:`sparsepose_lite.model.confidence`), and the poses -- the
-prediction ``R``, ``t`` and the ground truth ``R_gt``, ``t_gt``, each in the order of
-``frame_numbers``, OpenCV world-to-camera (``docs/conventions.md``, "Cameras"), rounded to 6 decimals, with ``cameras_registered``. A learned method's record also
-names its checkpoint (``checkpoint``: the file's SHA-256). A sequence the method failed on
-holds why (``failed``: ``"non-finite poses"``, or the error of a method that raised, also
-in ``error``) and is scored as all cameras unregistered. So figures and readers never need
-to run a method again, nor read the data root.
+(:data:`sparsepose_lite.metrics.METRIC_KEYS`, ``registered``), the method's seconds and ``info``
+(a learned method's holds ``confidence``, one number in [0, 1] per camera in the order of
+``frame_numbers``: :mod:`sparsepose_lite.model.confidence`), and the poses -- the prediction
+``R``, ``t`` and the ground truth ``R_gt``, ``t_gt``, each in the order of ``frame_numbers``,
+OpenCV world-to-camera (``docs/conventions.md``, "Cameras"), rounded to 6 decimals, with
+``cameras_registered``. A learned method's record also names its checkpoint (``checkpoint``: the
+file's SHA-256). A sequence the method failed on holds why (``failed``: ``"non-finite poses"``,
+or the error of a method that raised, also in ``error``) and is scored as all cameras
+unregistered. So figures and readers never need to run a method again, nor read the data root.
 
 The file is read with :func:`sparsepose_lite.files.read_jsonl` (a torn last line from an
 interrupted run is dropped, and the file repaired) and grows by
