@@ -89,6 +89,14 @@ def encode_image(rgb: np.ndarray, ext: str = "png", jpeg_quality: int = 95) -> b
     raise ValueError(f"encode_image: unknown image format {ext!r} (use 'png' or 'jpg')")
 
 
+def jpeg_roundtrip(rgb: np.ndarray, quality: int) -> np.ndarray:
+    """A uint8 ``(H, W, 3)`` image as it reads back after saving it as JPEG at ``quality``."""
+    from PIL import Image
+
+    with Image.open(io.BytesIO(encode_image(rgb, "jpg", int(quality)))) as img:
+        return rgb_uint8(img)
+
+
 def encode_mask(mask: np.ndarray) -> bytes:
     """Encode a foreground probability ``(H, W)`` in [0, 1] (or bool) as CO3D's uint8 PNG."""
     m = np.clip(np.asarray(mask, dtype=np.float32), 0.0, 1.0)

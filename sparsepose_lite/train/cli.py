@@ -23,8 +23,9 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
         default="pose",
         choices=("pose", "view-head"),
         help="pose: the SparsePose model; view-head: the ground yaw search's view head "
-        "on top of --init-from (then --set sets search fields, e.g. --set offsets=0; "
-        "default: %(default)s)",
+        "on top of --init-from (then --set sets search fields, e.g. --set offsets=0, and the "
+        "training frames' render_scales and photo, e.g. --set render_scales=[1,2,4] "
+        "--set photo=0.3; default: %(default)s)",
     )
     _add_data_arguments(p)
     p.add_argument(
@@ -329,6 +330,12 @@ def _check_resumed_settings(args: argparse.Namespace, settings: dict[str, Any]) 
     return True
 
 
+#: The view head's training fields that ``--set`` gives (any other ``--set`` field is the
+#: search's): the renders' scales and the photo effects (:class:`~sparsepose_lite.train.
+#: view_head.ViewHeadConfig`).
+VIEW_HEAD_SET_FIELDS = ("render_scales", "photo")
+
+
 def _main_view_head(args: argparse.Namespace) -> int:
     """``train --stage view-head``: :func:`sparsepose_lite.train.view_head.train_view_head`."""
     from .view_head import ViewHeadConfig, train_view_head  # lazy: --help without torch
@@ -343,14 +350,17 @@ def _main_view_head(args: argparse.Namespace) -> int:
         raise ValueError("--stage view-head needs --init-from MODEL (e.g. the shipped checkpoint)")
     if not Path(args.init_from).is_file():
         raise FileNotFoundError(f"--init-from {args.init_from}: no such file")
-    search = {k: _parse_value(v) for _, k, v in _set_items(args.set)}
     kw = {
         "steps": args.steps,
         "batch_sequences": args.batch_size,
         "lr": args.lr,
         "seed": args.seed,
     }
-    cfg = ViewHeadConfig(search=search, **{k: v for k, v in kw.items() if v is not None})
+    kw = {k: v for k, v in kw.items() if v is not None}
+    search = {}
+    for _, k, v in _set_items(args.set):  # the training data's fields, else the search's
+        (kw if k in VIEW_HEAD_SET_FIELDS else search)[k] = _parse_value(v)
+    cfg = ViewHeadConfig(search=search, **kw)
     if args.resume and _check_resumed_settings(args, cfg.to_dict()):
         cfg = ViewHeadConfig(**json.loads((Path(args.out) / "config.json").read_text()))
     result = train_view_head(

@@ -52,11 +52,34 @@ class ViewHeadConfig:
     eval_every: int = 500
     eval_sequences: int = 64
     checkpoint_every: int = 250
+    render_scales: tuple[int, ...] = (1,)
+    """Each training sequence is rendered at the head's size times one of these and downsampled
+    to it (:func:`~sparsepose_lite.data.views.view_batch`), e.g. ``(1, 2, 4)``."""
+    photo: float = 0.0
+    """The fraction of the training sequences that are also blurred and saved as JPEG
+    (:func:`~sparsepose_lite.data.views.photo_frames`)."""
     search: dict = field(default_factory=dict)
     """Fields of :class:`~sparsepose_lite.search.stage.SearchConfig` for the new stage."""
 
+    def __post_init__(self) -> None:
+        scales = self.render_scales
+        if isinstance(scales, int) and not isinstance(scales, bool):
+            scales = (scales,)
+        if not isinstance(scales, (list, tuple)) or not scales or not all(
+            isinstance(s, int) and not isinstance(s, bool) and s >= 1 for s in scales
+        ):
+            raise ValueError(
+                f"render_scales: expected integers >= 1 such as [1,2,4], got {self.render_scales!r}"
+            )
+        if isinstance(self.photo, bool) or not isinstance(self.photo, (int, float)) or not (
+            0 <= self.photo <= 1
+        ):
+            raise ValueError(f"photo: expected a fraction in [0, 1], got {self.photo!r}")
+        object.__setattr__(self, "render_scales", tuple(scales))
+
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The settings as JSON reads them back (lists for tuples)."""
+        return json.loads(json.dumps(asdict(self)))
 
 
 def view_head_metrics(head, sequences: int = 64, seed: int = 5_000) -> dict[str, float]:
@@ -121,8 +144,9 @@ def train_view_head(
         while step < cfg.steps and (deadline is None or time.perf_counter() < deadline):
             t0 = time.perf_counter()
             b = view_batch(
-                TRAIN_CATEGORIES, head.image_size, cfg.batch_sequences, cfg.views, cfg.seed, step
-            )
+                TRAIN_CATEGORIES, head.image_size, cfg.batch_sequences, cfg.views, cfg.seed, step,
+                render_scales=cfg.render_scales, photo=cfg.photo,
+            )  # fmt: skip
             loss, parts = search_head.view_head_loss(
                 head(b["images"], b["K"][:, 0, 0]),
                 view_targets(b["K"], b["R"], b["t"], b["ground_z"]),
@@ -161,7 +185,7 @@ def _start(cfg: ViewHeadConfig, out: Path, resume: bool, head, opt) -> tuple[int
         if not ckpt.is_file():
             raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
         state = load_torch_file(ckpt, what="view-head checkpoint")
-        if json.loads(state["config"]) != cfg.to_dict():
+        if ViewHeadConfig(**json.loads(state["config"])).to_dict() != cfg.to_dict():
             raise ValueError(
                 f"--resume: {ckpt} was trained with another config; use the same options"
             )
