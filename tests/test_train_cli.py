@@ -2,6 +2,7 @@
 the training data of a CO3D-format root, and bad input refused with one line."""
 
 import argparse
+import json
 import os
 import sys
 from dataclasses import replace
@@ -193,6 +194,56 @@ def test_the_view_head_stage_refuses_the_pose_stages_options(tmp_path, capsys):
     assert "\n" not in err and err.startswith("sparsepose-lite train: error: "), err
     assert "does not use --device, --image-size, --data, --workers (" in err, err
     assert not out.exists()
+
+
+def _view_head_argv(tmp_path, *extra):
+    (tmp_path / "model.pt").write_bytes(b"")  # only named: train_view_head is replaced
+    out = str(tmp_path / "run")
+    return ["train", "--stage", "view-head", "--init-from", str(tmp_path / "model.pt"),
+            "--out", out, "--no-progress", *extra]  # fmt: skip
+
+
+def test_set_gives_the_view_heads_frames_and_the_searchs_fields(tmp_path, monkeypatch):
+    import sparsepose_lite.train.view_head as vh
+
+    seen = []
+
+    def fake_train(cfg, *args, **kw):
+        seen.append(cfg)
+        return {"step": 0, "train_seconds": 0.0, "last_eval": {}}
+
+    monkeypatch.setattr(vh, "train_view_head", fake_train)
+    argv = _view_head_argv(tmp_path, "--set", "render_scales=[1,2,4]", "--set", "photo=0.3")
+    assert main([*argv, "--set", "offsets=0"]) == 0
+    cfg = seen[0]
+    assert cfg.render_scales == (1, 2, 4) and cfg.photo == 0.3 and cfg.search == {"offsets": 0}
+    assert vh.ViewHeadConfig(**cfg.to_dict()) == cfg  # as config.json reads back
+
+
+@pytest.mark.parametrize(
+    "item, expected",
+    [("render_scales=[0,2]", "render_scales: expected integers >= 1"),
+     ("render_scales=1.5", "render_scales: expected integers >= 1"),
+     ("photo=2", "photo: expected a fraction in [0, 1], got 2")],
+)  # fmt: skip
+def test_bad_view_head_frames_are_refused_in_one_line(item, expected, tmp_path, capsys):
+    assert main(_view_head_argv(tmp_path, "--set", item)) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"sparsepose-lite train: error: {expected}"), err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "run").exists()
+
+
+def test_a_view_head_run_resumes_only_with_its_own_frames(tmp_path, capsys):
+    from sparsepose_lite.files import atomic_write_text
+    from sparsepose_lite.train.view_head import ViewHeadConfig
+
+    saved = ViewHeadConfig(render_scales=(1, 2), photo=0.5).to_dict()
+    (tmp_path / "run").mkdir()
+    atomic_write_text(tmp_path / "run" / "config.json", json.dumps(saved))
+    argv = _view_head_argv(tmp_path, "--resume", "--set", "render_scales=[1]", "--set", "photo=0.5")
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "other settings (old -> new: render_scales: [1, 2] -> [1])" in err, err
 
 
 # ----------------------------------------------------------------------------- resuming

@@ -63,18 +63,16 @@ class ViewHeadConfig:
 
     def __post_init__(self) -> None:
         scales = self.render_scales
-        if isinstance(scales, int) and not isinstance(scales, bool):
-            scales = (scales,)
-        if not isinstance(scales, (list, tuple)) or not scales or not all(
-            isinstance(s, int) and not isinstance(s, bool) and s >= 1 for s in scales
-        ):
+        scales = [scales] if _is_int(scales) else scales
+        if not isinstance(scales, (list, tuple)) or not scales or not all(map(_is_int, scales)):
+            scales = [0]
+        if min(scales) < 1:
             raise ValueError(
                 f"render_scales: expected integers >= 1 such as [1,2,4], got {self.render_scales!r}"
             )
-        if isinstance(self.photo, bool) or not isinstance(self.photo, (int, float)) or not (
-            0 <= self.photo <= 1
-        ):
-            raise ValueError(f"photo: expected a fraction in [0, 1], got {self.photo!r}")
+        photo = self.photo
+        if isinstance(photo, bool) or not isinstance(photo, (int, float)) or not 0 <= photo <= 1:
+            raise ValueError(f"photo: expected a fraction in [0, 1], got {photo!r}")
         object.__setattr__(self, "render_scales", tuple(scales))
 
     def to_dict(self) -> dict[str, Any]:
@@ -82,11 +80,27 @@ class ViewHeadConfig:
         return json.loads(json.dumps(asdict(self)))
 
 
-def view_head_metrics(head, sequences: int = 64, seed: int = 5_000) -> dict[str, float]:
-    """Held-out medians of ``head`` on 2 frames each of ``sequences`` new sequences of the
-    held-out categories: ``up_deg``, ``foot_px64``, ``depth_rel``, ``mask_iou``."""
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
 
-    b = view_batch(TEST_CATEGORIES, head.image_size, sequences, 2, seed=seed, step=0)
+
+def view_head_metrics(
+    head,
+    sequences: int = 64,
+    seed: int = 5_000,
+    render_scales: tuple[int, ...] = (1,),
+    photo: float = 0.0,
+) -> dict[str, float]:
+    """Held-out medians of ``head`` on 2 frames each of ``sequences`` new sequences of the
+    held-out categories: ``up_deg``, ``foot_px64``, ``depth_rel``, ``mask_iou``.
+
+    ``render_scales`` and ``photo``: how the frames are made (:func:`~sparsepose_lite.data.
+    views.view_batch`; the default, rendered at the head's size, is what training reports)."""
+
+    b = view_batch(
+        TEST_CATEGORIES, head.image_size, sequences, 2, seed=seed, step=0,
+        render_scales=render_scales, photo=photo,
+    )  # fmt: skip
     y = view_targets(b["K"], b["R"], b["t"], b["ground_z"])
     was = head.training
     head.eval()
