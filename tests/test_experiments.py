@@ -140,3 +140,25 @@ def test_the_correspondence_probe_reads_a_pretrained_encoder_file(tmp_path):
     images = torch.rand(3, 3, 32, 32)
     with torch.no_grad():
         torch.testing.assert_close(encoder_file(tmp_path / "enc.pt")(images)[0], net(images)[0])
+
+
+def test_resample_gap_hands_the_search_downsampled_frames_with_their_cameras():
+    from sparsepose_lite.data.crops import resize_frames
+
+    seen = []
+    run = driver("resample_gap", "downsampled")(lambda b, g: seen.append(b) or {}, 16, False)
+    images = torch.rand(2, 3, 3, 32, 32)
+    K = torch.tensor([[40.0, 0, 15.5], [0, 40.0, 15.5], [0, 0, 1]]).expand(2, 3, 3, 3)
+    run({"images": images, "K": K, "mask": torch.ones(2, 3, dtype=torch.bool)}, None)
+    want_images, want_K = resize_frames(images.reshape(6, 3, 32, 32), K, (16, 16))
+    assert seen[0]["images"].shape == (2, 3, 3, 16, 16)
+    assert torch.equal(seen[0]["images"].reshape(6, 3, 16, 16), want_images)
+    assert torch.equal(seen[0]["K"], want_K.float()) and seen[0]["K"][0, 0, 0, 0] == 20.0
+
+
+def test_resample_gap_runs_on_one_sequence_per_category(capsys):
+    driver("resample_gap")(["--sequences", "1", "--views", "3", "--scales", "2",
+                            "--head-sequences", "2"])  # fmt: skip
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| rendered")]
+    assert len(rows) == 1 and rows[0].startswith("| rendered at 128, downsampled |")
+    assert all(0 <= float(v) <= 100 for v in rows[0].split("|")[2:5])
