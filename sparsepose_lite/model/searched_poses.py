@@ -22,7 +22,31 @@ import torch.nn.functional as F
 
 from ..data.crops import assemble_views, resize_frames
 
-__all__ = ["search_poses"]
+__all__ = ["search_poses", "searched_crops"]
+
+
+@torch.no_grad()
+def searched_crops(model, frames: torch.Tensor, K: torch.Tensor) -> tuple[dict, dict]:
+    """Steps 1 and 2 of the module docstring: the search on ``frames (C, 3, H, W)`` with
+    ``K (C, 3, 3)``, and the object crops at the model's side with the searched poses in
+    their canonical frame.
+
+    Returns:
+        the crops (:func:`~sparsepose_lite.data.crops.assemble_views`: ``images``, ``K``,
+        ``R_canonical``, ``t_canonical``, ``boxes``, ... on the CPU) and the search's output
+        (:class:`~sparsepose_lite.search.GroundYawSearch`), for a model in eval mode.
+    """
+    device = next(model.parameters()).device
+    S = model.search.cfg.image_size
+    small, K_small = resize_frames(frames.float(), K, (S, S))
+    found = model.search(small.to(device), K_small.to(device))
+    masks = F.interpolate(
+        found["object_prob"].float().cpu(), size=frames.shape[-2:], mode="bilinear"
+    )
+    crops = assemble_views(
+        frames.float(), masks, K.double(), found["R"].cpu(), found["t"].cpu(), model.cfg.image_size
+    )
+    return crops, found
 
 
 @torch.no_grad()
@@ -53,20 +77,7 @@ def search_poses(
     was_training = model.training
     model.eval()
     try:
-        S = model.search.cfg.image_size
-        small, K_small = resize_frames(frames.float(), K, (S, S))
-        found = model.search(small.to(device), K_small.to(device))
-        masks = F.interpolate(
-            found["object_prob"].float().cpu(), size=frames.shape[-2:], mode="bilinear"
-        )
-        crops = assemble_views(
-            frames.float(),
-            masks,
-            K.double(),
-            found["R"].cpu(),
-            found["t"].cpu(),
-            model.cfg.image_size,
-        )
+        crops, found = searched_crops(model, frames, K)
         R0, t0 = crops["R_canonical"][None].to(device), crops["t_canonical"][None].to(device)
         if not refine:
             R_steps, t_steps = R0[None], t0[None]

@@ -1,0 +1,231 @@
+"""Does a refiner trained from the search's own poses improve them? (log section 18e)
+
+The shipped refiner was trained from the initializer's starts and from perturbed true poses;
+after the ground yaw search it changes RRA@15 by -0.7 points. This script trains the paper's
+refiner (:class:`sparsepose_lite.model.refiner.PoseRefiner`, the shipped model's shape) on
+*starts the refiner will meet*: the search's poses on sequences of the train categories, and
+scores it from the search's poses on development sequences of the held-out categories (seed
+31337 + C, which no training, evaluation or test set uses), against the search alone and the
+shipped refiner.
+
+``--features`` chooses what the refiner samples:
+
+- ``shipped``: the shipped encoder's feature map (``encoder_input="paired"``: each crop stacked
+  with view 0), what the shipped refiner reads;
+- ``FILE``: the frozen encoder of a ``sparsepose-lite pretrain-encoder`` file (one crop at a
+  time), e.g. one trained with ``--dense-weight 1`` to match features across views (18c).
+
+The encoders are frozen, so their feature maps are computed once per sequence; training runs
+the refiner alone, every step supervised (``loss_on_all_steps``).
+
+    python docs/experiments/refiner_from_search.py --features shipped --minutes 20
+    python docs/experiments/refiner_from_search.py --features enc_dense.pt --minutes 20
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import random
+import time
+
+import torch
+
+from sparsepose_lite._checks import load_torch_file
+from sparsepose_lite.cameras import canonicalize
+from sparsepose_lite.data.dataset import collate, to_model_batch
+from sparsepose_lite.data.heldout import heldout_dataset
+from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
+from sparsepose_lite.model import load_model, shipped_checkpoint
+from sparsepose_lite.model.config import SparsePoseConfig
+from sparsepose_lite.model.encoders import build_encoder
+from sparsepose_lite.model.losses import SparsePoseLoss
+from sparsepose_lite.model.refiner import PoseRefiner
+from sparsepose_lite.model.searched_poses import searched_crops
+
+DEV_SEED = 31_337
+
+
+def feature_reader(model, features: str):
+    """``(read, dim)``: ``read(crops (C, 3, S, S)) -> (C, D, h, w)`` of the frozen encoder the
+    refiner samples (module docstring)."""
+    if features == "shipped":
+        enc, paired = model.encoder.eval(), model.cfg.encoder_input == "paired"
+        dim = model.encoder.feature_dim
+    else:
+        state = load_torch_file(features, what="encoder file")
+        cfg = SparsePoseConfig.from_dict(state["config"])
+        enc = build_encoder(cfg, load_weights=False).eval()
+        enc.load_state_dict(state["encoder"])
+        paired, dim = cfg.encoder_input == "paired", enc.feature_dim
+
+    @torch.no_grad()
+    def read(x: torch.Tensor) -> torch.Tensor:
+        if paired:
+            x = torch.cat([x, x[:1].expand_as(x)], 1)
+        return enc(x)[0]
+
+    return read, dim
+
+
+def searched_sets(
+    model, read, split: str, per_cat: int, views, seed: int, subsets: int, render: int = 128
+):
+    """Sequences of ``split`` (``per_cat`` per category, rendered with ``max(views)`` views),
+    each searched on ``subsets`` random view subsets of a size in ``views``: a list of dicts
+    with the crops' ``fmap``, ``K``, the search's ``R0, t0`` and the truth ``R, t`` (canonical
+    frame of the subset's first view), and the ``category``. Frames are rendered at ``render``
+    pixels (the search downsamples them to its side; the crops are cut from them)."""
+    rng = random.Random(seed)
+    ds = heldout_dataset(max(views), per_cat, render, split=split, seed=seed, full_frames=True)
+    items = []
+    for i in range(len(ds)):
+        sample = ds[i]
+        mb = to_model_batch(collate([sample]), "cpu")
+        sizes = [max(views)] + [rng.choice(views) for _ in range(subsets - 1)]
+        for size in sizes[:subsets]:
+            idx = torch.tensor(sorted(rng.sample(range(max(views)), size)))
+            frames, K = mb["images"][0, idx], mb["K"][0, idx]
+            crops, _ = searched_crops(model, frames, K)
+            R, t = canonicalize(mb["R"][0, idx].double(), mb["t"][0, idx].double(),
+                                degenerate="fallback")  # fmt: skip
+            items.append({
+                "fmap": read(crops["images"]), "K": crops["K"], "images": crops["images"],
+                "R0": crops["R_canonical"], "t0": crops["t_canonical"],
+                "R": R.float(), "t": t.float(), "category": sample["category"],
+            })  # fmt: skip
+    return items
+
+
+def batches(items, batch: int, rng: random.Random):
+    """Random batches of items with the same number of views."""
+    by_c: dict[int, list] = {}
+    for it in items:
+        by_c.setdefault(len(it["R"]), []).append(it)
+    while True:
+        group = rng.choice([g for g in by_c.values() if g])
+        yield stack(rng.sample(group, min(batch, len(group))))
+
+
+def stack(group) -> dict[str, torch.Tensor]:
+    out = {k: torch.stack([g[k] for g in group]) for k in ("fmap", "K", "R0", "t0", "R", "t")}
+    out["mask"] = torch.ones(out["R"].shape[:2], dtype=torch.bool)
+    return out
+
+
+def run_refiner(refiner, b, generator=None) -> dict[str, torch.Tensor]:
+    """``R_steps, t_steps (T+1, B, C, ...)`` of ``refiner`` from the batch's search poses."""
+    R_list, t_list = [b["R0"]], [b["t0"]]
+    for R, t in refiner(b["fmap"], b["K"], (64, 64), b["mask"], b["R0"], b["t0"], generator):
+        R_list.append(R)
+        t_list.append(t)
+    return {"R_steps": torch.stack(R_list), "t_steps": torch.stack(t_list)}
+
+
+def score(items, refiner, seed: int = 0) -> list[float]:
+    """Mean RRA@15 over categories (as the held-out metrics average) at every refiner step."""
+    gen = torch.Generator().manual_seed(seed)
+    per_step: dict[int, list] = {}
+    was = refiner.training
+    refiner.eval()
+    with torch.no_grad():
+        for it in items:
+            b = stack([it])
+            out = run_refiner(refiner, b, gen)
+            for k in range(out["R_steps"].shape[0]):
+                m = camera_metrics(out["R_steps"][k, 0].double(), out["t_steps"][k, 0].double(),
+                                   b["R"][0].double(), b["t"][0].double())  # fmt: skip
+                per_step.setdefault(k, []).append({"category": it["category"], **m})
+    refiner.train(was)
+    return [aggregate_metrics(per_step[k])["mean"]["rra@15"] for k in sorted(per_step)]
+
+
+def by_views(items):
+    out: dict[int, list] = {}
+    for it in items:
+        out.setdefault(len(it["R"]), []).append(it)
+    return dict(sorted(out.items()))
+
+
+def report(name: str, items, refiner) -> str:
+    cells, gains = [], []
+    for C, group in by_views(items).items():
+        steps = score(group, refiner)
+        cells.append(f"C={C}: {100 * steps[0]:.1f} -> {100 * steps[-1]:.1f}")
+        gains.append(steps[-1] - steps[0])
+    return f"{name}: " + "; ".join(cells) + f"; mean gain {100 * sum(gains) / len(gains):+.1f}"
+
+
+def train(refiner, cfg, items, dev, minutes: float, lr: float, batch: int, seed: int):
+    loss_fn = SparsePoseLoss(dataclasses.replace(cfg, loss_on_all_steps=True))
+    opt = torch.optim.AdamW(refiner.parameters(), lr=lr, weight_decay=1e-4)
+    rng = random.Random(seed)
+    gen = torch.Generator().manual_seed(seed)
+    deadline, step, t0 = time.perf_counter() + 60 * minutes, 0, time.perf_counter()
+    refiner.train()
+    for b in batches(items, batch, rng):
+        if time.perf_counter() > deadline:
+            break
+        frac = (time.perf_counter() - t0) / (60 * minutes)
+        for g in opt.param_groups:
+            g["lr"] = lr * 0.5 * (1 + math.cos(math.pi * min(1.0, frac)))
+        loss, logs = loss_fn(run_refiner(refiner, b, gen), b)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(refiner.parameters(), 1.0)
+        opt.step()
+        step += 1
+        if step % 200 == 0:
+            print(f"step {step} ({time.perf_counter() - t0:.0f} s): loss {logs['loss']:.4f}, "
+                  f"deg {logs['rot_deg_init']:.1f} -> {logs['rot_deg_final']:.1f}", flush=True)  # fmt: skip
+        if step % 1000 == 0 and dev:
+            print("  dev steps:", [round(100 * v, 1) for v in score(dev[:64], refiner)], flush=True)
+    return step
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--model", default=str(shipped_checkpoint()))
+    ap.add_argument("--features", default="shipped", help="'shipped' or a pretrain-encoder file")
+    ap.add_argument("--init", choices=("shipped", "new"), default="new")
+    ap.add_argument("--train-per-cat", type=int, default=8)
+    ap.add_argument("--subsets", type=int, default=3)
+    ap.add_argument("--dev-per-cat", type=int, default=6)
+    ap.add_argument("--minutes", type=float, default=20)
+    ap.add_argument("--lr", type=float, default=3e-4)
+    ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--render", type=int, default=128, help="side of the rendered full frames")
+    ap.add_argument("--save", default=None, help="write the trained refiner's state dict here")
+    args = ap.parse_args(argv)
+    model = load_model(args.model).eval()
+    read, dim = feature_reader(model, args.features)
+    t0 = time.perf_counter()
+    dev = []
+    for C in (3, 5, 9):
+        dev += searched_sets(
+            model, read, "test", args.dev_per_cat, [C], DEV_SEED + C, 1, args.render
+        )
+    print(f"dev: {len(dev)} sets in {time.perf_counter() - t0:.0f} s", flush=True)
+    pool = searched_sets(model, read, "train", args.train_per_cat, list(range(3, 10)), 4_242,
+                         args.subsets, args.render)  # fmt: skip
+    print(f"train pool: {len(pool)} sets in {time.perf_counter() - t0:.0f} s", flush=True)
+    if args.features == "shipped":
+        print(report("shipped refiner", dev, model.refiner), flush=True)
+    torch.manual_seed(args.seed)
+    refiner = PoseRefiner(model.cfg, dim)
+    if args.init == "shipped":
+        refiner.load_state_dict(model.refiner.state_dict())
+    print(report("untrained", dev, refiner) if args.init == "new" else "", flush=True)
+    steps = train(refiner, model.cfg, pool, dev, args.minutes, args.lr, args.batch, args.seed)
+    print(f"trained {steps} steps in {args.minutes} min", flush=True)
+    print(report(f"trained from the search ({args.features}, init {args.init})", dev, refiner))
+    print("train pool:", report("same", pool[:96], refiner))
+    if args.save:
+        torch.save(refiner.state_dict(), args.save)
+
+
+if __name__ == "__main__":
+    torch.set_num_threads(1)
+    main()
