@@ -31,9 +31,11 @@ import random
 import time
 
 import torch
+import torch.nn.functional as F
 
 from sparsepose_lite._checks import load_torch_file
 from sparsepose_lite.cameras import canonicalize
+from sparsepose_lite.data.crops import crop_resize
 from sparsepose_lite.data.dataset import collate, to_model_batch
 from sparsepose_lite.data.heldout import heldout_dataset
 from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
@@ -41,10 +43,48 @@ from sparsepose_lite.model import load_model, shipped_checkpoint
 from sparsepose_lite.model.config import SparsePoseConfig
 from sparsepose_lite.model.encoders import build_encoder
 from sparsepose_lite.model.losses import SparsePoseLoss
-from sparsepose_lite.model.refiner import PoseRefiner
+from sparsepose_lite.model.refiner import PoseRefiner, ball_center_and_radius, sample_ball
 from sparsepose_lite.model.searched_poses import searched_crops
 
 DEV_SEED = 31_337
+
+
+def crop_ball(K, R, t, mask, S: int = 64):
+    """Centre ``c (B, 3)`` (the principal rays' intersection) and the radius ``(B,)`` each
+    ``S``-pixel crop sees at its distance to ``c``, averaged over the real views."""
+    c, _ = ball_center_and_radius(R, t, mask)
+    centres = -(R.transpose(-1, -2) @ t[..., None])[..., 0]
+    half = (centres - c[:, None]).norm(dim=-1) * (S / 2) / K[..., 0, 0]
+    w = mask.to(half.dtype)
+    return c, (half * w).sum(-1) / w.sum(-1)
+
+
+def hull_points(masks, K, R, t, mask, n: int, generator=None, S: int = 64):
+    """``n`` points of the views' visual hull ``(B, n, 3)``: of ``16 n`` candidates in the crop
+    ball, those where the product of the real views' ``masks (B, C, 1, S, S)`` is highest."""
+    c, rho = crop_ball(K, R, t, mask, S)
+    cand = sample_ball(c, rho, 16 * n, generator)  # (B, P, 3)
+    x = torch.einsum("bcij,bpj->bcpi", R, cand) + t[:, :, None]
+    uv = torch.einsum("bcij,bcpj->bcpi", K, x)
+    uv = uv[..., :2] / uv[..., 2:].clamp_min(1e-6)
+    B, C, P = uv.shape[:3]
+    grid = ((2 * uv + 1) / S - 1).reshape(B * C, P, 1, 2)
+    val = F.grid_sample(masks.reshape(B * C, 1, S, S).to(uv.dtype), grid, align_corners=False)
+    val = val.reshape(B, C, P) * (x[..., 2] > 0)
+    score = (val.clamp_min(1e-6).log() * mask[..., None]).sum(1)  # (B, P)
+    idx = score.topk(n, dim=1).indices
+    return torch.gather(cand, 1, idx[..., None].expand(-1, -1, 3))
+
+
+class HullRefiner(PoseRefiner):
+    """The paper's refiner with its probes in the views' visual hull (log 18f): set ``masks``
+    and ``K`` of the batch before calling it."""
+
+    masks: torch.Tensor | None = None
+    K: torch.Tensor | None = None
+
+    def draw_points(self, R, t, mask, generator=None):
+        return hull_points(self.masks, self.K, R, t, mask, self.cfg.n_points, generator)
 
 
 def feature_reader(model, features: str):
@@ -74,7 +114,8 @@ def searched_sets(
 ):
     """Sequences of ``split`` (``per_cat`` per category, rendered with ``max(views)`` views),
     each searched on ``subsets`` random view subsets of a size in ``views``: a list of dicts
-    with the crops' ``fmap``, ``K``, the search's ``R0, t0`` and the truth ``R, t`` (canonical
+    with the crops' ``fmap``, ``K``, ``masks`` (the view head's) and
+    ``true_masks``, the search's ``R0, t0`` and the truth ``R, t`` (canonical
     frame of the subset's first view), and the ``category``. Frames are rendered at ``render``
     pixels (the search downsamples them to its side; the crops are cut from them)."""
     rng = random.Random(seed)
@@ -88,10 +129,15 @@ def searched_sets(
             idx = torch.tensor(sorted(rng.sample(range(max(views)), size)))
             frames, K = mb["images"][0, idx], mb["K"][0, idx]
             crops, _ = searched_crops(model, frames, K)
+            true_masks = torch.stack([
+                crop_resize(sample["masks"][j].float(), box, 64)
+                for j, box in zip(idx.tolist(), crops["boxes"], strict=True)
+            ])  # fmt: skip
             R, t = canonicalize(mb["R"][0, idx].double(), mb["t"][0, idx].double(),
                                 degenerate="fallback")  # fmt: skip
             items.append({
-                "fmap": read(crops["images"]), "K": crops["K"], "images": crops["images"],
+                "fmap": read(crops["images"]), "K": crops["K"], "masks": crops["masks"],
+                "true_masks": true_masks,
                 "R0": crops["R_canonical"], "t0": crops["t_canonical"],
                 "R": R.float(), "t": t.float(), "category": sample["category"],
             })  # fmt: skip
@@ -109,7 +155,8 @@ def batches(items, batch: int, rng: random.Random):
 
 
 def stack(group) -> dict[str, torch.Tensor]:
-    out = {k: torch.stack([g[k] for g in group]) for k in ("fmap", "K", "R0", "t0", "R", "t")}
+    keys = ("fmap", "K", "masks", "R0", "t0", "R", "t")
+    out = {k: torch.stack([g[k] for g in group]) for k in keys}
     out["mask"] = torch.ones(out["R"].shape[:2], dtype=torch.bool)
     return out
 
@@ -117,6 +164,8 @@ def stack(group) -> dict[str, torch.Tensor]:
 def run_refiner(refiner, b, generator=None) -> dict[str, torch.Tensor]:
     """``R_steps, t_steps (T+1, B, C, ...)`` of ``refiner`` from the batch's search poses."""
     R_list, t_list = [b["R0"]], [b["t0"]]
+    if isinstance(refiner, HullRefiner):
+        refiner.masks, refiner.K = b["masks"], b["K"]
     for R, t in refiner(b["fmap"], b["K"], (64, 64), b["mask"], b["R0"], b["t0"], generator):
         R_list.append(R)
         t_list.append(t)
@@ -177,8 +226,9 @@ def train(refiner, cfg, items, dev, minutes: float, lr: float, batch: int, seed:
         opt.step()
         step += 1
         if step % 200 == 0:
-            print(f"step {step} ({time.perf_counter() - t0:.0f} s): loss {logs['loss']:.4f}, "
-                  f"deg {logs['rot_deg_init']:.1f} -> {logs['rot_deg_final']:.1f}", flush=True)  # fmt: skip
+            secs = time.perf_counter() - t0
+            deg = f"{logs['rot_deg_init']:.1f} -> {logs['rot_deg_final']:.1f}"
+            print(f"step {step} ({secs:.0f} s): loss {logs['loss']:.4f}, deg {deg}", flush=True)
         if step % 1000 == 0 and dev:
             print("  dev steps:", [round(100 * v, 1) for v in score(dev[:64], refiner)], flush=True)
     return step
@@ -189,6 +239,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--model", default=str(shipped_checkpoint()))
     ap.add_argument("--features", default="shipped", help="'shipped' or a pretrain-encoder file")
     ap.add_argument("--init", choices=("shipped", "new"), default="new")
+    ap.add_argument("--points", choices=("ball", "hull"), default="ball")
     ap.add_argument("--train-per-cat", type=int, default=8)
     ap.add_argument("--subsets", type=int, default=3)
     ap.add_argument("--dev-per-cat", type=int, default=6)
@@ -214,13 +265,14 @@ def main(argv: list[str] | None = None) -> None:
     if args.features == "shipped":
         print(report("shipped refiner", dev, model.refiner), flush=True)
     torch.manual_seed(args.seed)
-    refiner = PoseRefiner(model.cfg, dim)
+    refiner = (HullRefiner if args.points == "hull" else PoseRefiner)(model.cfg, dim)
     if args.init == "shipped":
         refiner.load_state_dict(model.refiner.state_dict())
     print(report("untrained", dev, refiner) if args.init == "new" else "", flush=True)
     steps = train(refiner, model.cfg, pool, dev, args.minutes, args.lr, args.batch, args.seed)
     print(f"trained {steps} steps in {args.minutes} min", flush=True)
-    print(report(f"trained from the search ({args.features}, init {args.init})", dev, refiner))
+    name = f"trained from the search ({args.features}, {args.points}, init {args.init})"
+    print(report(name, dev, refiner))
     print("train pool:", report("same", pool[:96], refiner))
     if args.save:
         torch.save(refiner.state_dict(), args.save)

@@ -184,6 +184,14 @@ class PoseRefiner(nn.Module):
         dR = rotation_6d_to_matrix(out[..., :6] + self.identity_6d.to(out.dtype))
         return dR, out[..., -3:]
 
+    def draw_points(
+        self, R: torch.Tensor, t: torch.Tensor, mask: torch.Tensor, generator=None
+    ) -> torch.Tensor:
+        """Step 1's probes from the current poses: ``cfg.n_points`` points uniform in the ball
+        ``B(c, r/2)`` (:func:`ball_center_and_radius`), ``(B, P, 3)``."""
+        c, r = ball_center_and_radius(R, t, mask)
+        return sample_ball(c, r / 2.0, self.cfg.n_points, generator)
+
     def point_features(self, feature_maps, points, K, R, t, image_hw) -> torch.Tensor:
         """The per-view token before ``T_refine``: ``(B, C, refine_dim)``."""
         feats, valid = sample_features(feature_maps, points, K, R, t, image_hw)
@@ -227,8 +235,7 @@ class PoseRefiner(nn.Module):
         for _ in range(cfg.refine_steps):
             if points is None or cfg.resample_points:
                 with torch.no_grad():
-                    c, r = ball_center_and_radius(R.detach(), t.detach(), mask)
-                    points = sample_ball(c, r / 2.0, cfg.n_points, generator)
+                    points = self.draw_points(R.detach(), t.detach(), mask, generator)
             token = self.point_features(feature_maps, points, K, R, t, image_hw)
             token = self.t_refine(token, mask).reshape(B * C, -1)
             if cfg.refine_recurrence == "lstm":
