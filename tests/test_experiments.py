@@ -140,3 +140,50 @@ def test_the_correspondence_probe_reads_a_pretrained_encoder_file(tmp_path):
     images = torch.rand(3, 3, 32, 32)
     with torch.no_grad():
         torch.testing.assert_close(encoder_file(tmp_path / "enc.pt")(images)[0], net(images)[0])
+
+
+def test_hull_points_lie_in_every_views_mask_and_the_crop_ball_is_what_a_crop_sees(monkeypatch):
+    monkeypatch.syspath_prepend(str(EXPERIMENTS))
+    crop_ball = driver("refiner_from_search", "crop_ball")
+    hull_points = driver("refiner_from_search", "hull_points")
+    # three cameras 2 units from the origin, looking at it, f = 64 on 64-pixel crops
+    angles = torch.tensor([0.0, 0.6, -0.8])
+    R = torch.stack([
+        torch.tensor([[math.cos(a), 0, -math.sin(a)], [0, 1, 0], [math.sin(a), 0, math.cos(a)]])
+        for a in angles
+    ])[None]  # fmt: skip
+    t = torch.tensor([0.0, 0.0, 2.0]).expand(1, 3, 3)
+    K = torch.tensor([[64.0, 0, 31.5], [0, 64.0, 31.5], [0, 0, 1]]).expand(1, 3, 3, 3)
+    mask = torch.ones(1, 3, dtype=torch.bool)
+    c, rho = crop_ball(K, R, t, mask)
+    assert torch.allclose(c, torch.zeros(1, 3), atol=1e-4)
+    assert torch.allclose(rho, torch.tensor([1.0]), atol=1e-4)  # 2 x (32 / 64)
+    # masks: a disc of radius 20 px at the centre of every view (an object filling its crop, as
+    # the crops are cut): the hull is about the ball of radius 0.6, 22 % of the crop ball
+    yy, xx = torch.meshgrid(torch.arange(64.0), torch.arange(64.0), indexing="ij")
+    disc = (((xx - 31.5) ** 2 + (yy - 31.5) ** 2) < 400).float()
+    masks = disc.expand(1, 3, 1, 64, 64)
+    pts = hull_points(masks, K, R, t, mask, 32, torch.Generator().manual_seed(0))
+    assert pts.shape == (1, 32, 3)
+    x = torch.einsum("bcij,bpj->bcpi", R, pts) + t[:, :, None]
+    uv = torch.einsum("bcij,bcpj->bcpi", K, x)
+    uv = uv[..., :2] / uv[..., 2:]
+    assert ((uv - 31.5).norm(dim=-1) < 20.5).all()  # inside every view's disc
+
+
+def test_a_refiner_drawing_hull_points_reads_the_batchs_masks(monkeypatch):
+    monkeypatch.syspath_prepend(str(EXPERIMENTS))
+    script = runpy.run_path(str(EXPERIMENTS / "refiner_from_search.py"), run_name="driver")
+    HullRefiner, run_refiner = script["HullRefiner"], script["run_refiner"]
+    cfg = SparsePoseConfig(refine_steps=2, n_points=8)
+    B, C = 2, 3
+    batch = {
+        "fmap": torch.randn(B, C, 16, 4, 4),
+        "K": torch.tensor([[64.0, 0, 31.5], [0, 64.0, 31.5], [0, 0, 1]]).expand(B, C, 3, 3),
+        "masks": torch.ones(B, C, 1, 64, 64),
+        "R0": torch.eye(3).expand(B, C, 3, 3),
+        "t0": torch.tensor([0.0, 0.0, 2.0]).expand(B, C, 3),
+        "mask": torch.ones(B, C, dtype=torch.bool),
+    }
+    out = run_refiner(HullRefiner(cfg, 16), batch, torch.Generator().manual_seed(0))
+    assert out["R_steps"].shape == (3, B, C, 3, 3) and torch.isfinite(out["t_steps"]).all()

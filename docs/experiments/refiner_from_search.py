@@ -61,7 +61,9 @@ def crop_ball(K, R, t, mask, S: int = 64):
 
 def hull_points(masks, K, R, t, mask, n: int, generator=None, S: int = 64):
     """``n`` points of the views' visual hull ``(B, n, 3)``: of ``16 n`` candidates in the crop
-    ball, those where the product of the real views' ``masks (B, C, 1, S, S)`` is highest."""
+    ball, those where the product of the real views' ``masks (B, C, 1, S, S)`` is highest (where
+    fewer than ``n`` fall inside the hull, the rest are the candidates nearest to it: the crops
+    are cut around the object, so its hull fills a good part of the crop ball)."""
     c, rho = crop_ball(K, R, t, mask, S)
     cand = sample_ball(c, rho, 16 * n, generator)  # (B, P, 3)
     x = torch.einsum("bcij,bpj->bcpi", R, cand) + t[:, :, None]
