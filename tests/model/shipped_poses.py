@@ -1,10 +1,11 @@
 """The poses the shipped checkpoints give on the sample data, from each start: what
 ``test_pipeline.py`` compares with the reference ``shipped_poses.npz`` this script writes.
 
-    PYTHONPATH=CHECKOUT python tests/model/shipped_poses.py
+    PYTHONPATH=$PWD python tests/model/shipped_poses.py
 
-(from the repository root; ``CHECKOUT``: the package at the commit whose poses are the
-reference). It uses only functions that commit 7b5bda0 has too.
+(from the repository root). The reference is the poses of the shipped checkpoint with the view
+head fine-tuned on downsampled and photo-like renders, as committed in c04efdc; the script uses
+only functions the current package has.
 """
 
 from __future__ import annotations

@@ -28,11 +28,12 @@ from .shipped_poses import REFERENCE, REFINER, shipped_poses
     not (SHIPPED_CHECKPOINT.exists() and REFINER.exists()), reason="no shipped checkpoint"
 )
 def test_the_shipped_checkpoints_give_the_same_poses_from_each_start():
-    """The reference is the poses of the package before the search stage moved out of the
-    model's config, made from the repository root with the package at commit 7b5bda0 on the
-    path (a checkout of it, e.g. ``git worktree add ../at-7b5bda0 7b5bda0``):
+    """The reference is the poses of the shipped checkpoint with the view head fine-tuned on
+    downsampled and photo-like renders (commit c04efdc; its init poses are those of the
+    checkpoint before, whose tensors outside the view head it keeps), made from the repository
+    root with the current package:
 
-        PYTHONPATH=../at-7b5bda0 python tests/model/shipped_poses.py
+        PYTHONPATH=$PWD python tests/model/shipped_poses.py
     """
     assert load_model(shipped_checkpoint()).starts == STARTS
     assert load_with_refiner(REFINER).starts == STARTS
@@ -48,9 +49,11 @@ def test_the_shipped_checkpoints_give_the_same_poses_from_each_start():
 @pytest.mark.skipif(not SHIPPED_CHECKPOINT.exists(), reason="no shipped checkpoint")
 def test_an_old_checkpoint_with_the_search_inside_the_model_config_is_converted(tmp_path):
     old = torch.load(SHIPPED_CHECKPOINT, weights_only=True)
-    assert "search" in old["config"] and "search" not in old  # the layout before the pipeline
-    pipe = load_model(SHIPPED_CHECKPOINT)
+    old["config"]["search"] = old.pop("search")  # the layout before the pipeline
+    torch.save(old, tmp_path / "old.pt")
+    pipe = load_model(tmp_path / "old.pt")
     assert pipe.config.search == SearchConfig.from_dict(old["config"]["search"])
+    assert pipe.config == load_model(SHIPPED_CHECKPOINT).config
     save_model(pipe, tmp_path / "new.pt")
     new = torch.load(tmp_path / "new.pt", weights_only=True)
     assert "search" not in new["config"] and new["search"] == pipe.config.search.to_dict()
