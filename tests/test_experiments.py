@@ -162,13 +162,16 @@ def test_real_confidence_splits_the_cameras_by_set_and_threshold(tmp_path, capsy
     R_gt = torch.eye(3).expand(3, 3, 3)
     wrong = R_gt.clone()
     wrong[2] = axis_angle_to_matrix(torch.tensor([0.0, 0.0, 1.2]))  # camera 2 off by 69 deg
-    records = [
+    key = {"views": 3, "sequence": "s"}
+    records = [  # the first is replaced by a rerun's record of the same problem
+        {"method": "sparsepose-sync", "category": "apple", "R": R_gt.tolist(),
+         "R_gt": R_gt.tolist(), "info": {"confidence": [0.1, 0.1, 0.1]}, **key},
         {"method": "sparsepose-sync", "category": "apple", "R": wrong.tolist(),
-         "R_gt": R_gt.tolist(), "info": {"confidence": [0.9, 0.8, 0.3]}},
+         "R_gt": R_gt.tolist(), "info": {"confidence": [0.9, 0.8, 0.3]}, **key},
         {"method": "sparsepose-sync", "category": "statue", "R": R_gt.tolist(),
-         "R_gt": R_gt.tolist(), "info": {"confidence": [0.9, 0.9, 0.9]}},
+         "R_gt": R_gt.tolist(), "info": {"confidence": [0.9, 0.9, 0.9]}, **key},
         {"method": "opencv", "category": "apple", "R": R_gt.tolist(), "R_gt": R_gt.tolist(),
-         "info": {}},
+         "info": {}, **key},
     ]  # fmt: skip
     atomic_write_text(tmp_path / "records.jsonl", "".join(json.dumps(r) + "\n" for r in records))
     atomic_write_text(tmp_path / "evaluate.json", json.dumps({"frame_window": 8}))
@@ -178,6 +181,21 @@ def test_real_confidence_splits_the_cameras_by_set_and_threshold(tmp_path, capsy
     report, tune = (r.split(" | ") for r in rows)
     assert report[2:5] == ["3", "66.7 %", "1.000"] and report[-2:] == ["100.0 % (2)", "0.0 % (1) |"]
     assert tune[2:5] == ["3", "100.0 %", "-"] and tune[-1] == "- |"
+
+
+def test_the_real_photo_table_reads_a_rerun_s_records_in_place_of_those_before(tmp_path):
+    from sparsepose_lite.files import atomic_write_text
+
+    table = runpy.run_path(str(EXPERIMENTS.parents[1] / "results/real/table.py"))["table"]
+    table.__globals__["HERE"] = tmp_path
+    old, new = ({"method": "search", "views": 3, "category": "apple", "sequence": "s",
+                 "rra@15": v} for v in (0.0, 1.0))  # fmt: skip
+    (tmp_path / "orbit/seed0").mkdir(parents=True)
+    lines = "".join(json.dumps(r) + "\n" for r in (old, new))
+    atomic_write_text(tmp_path / "orbit/seed0/records.jsonl", lines)
+    got = table("orbit", ["apple"], "rra@15")
+    assert got.startswith("1 captures x 1 seeds = 1 problems per cell")
+    assert got.endswith("| search | 100.0 |")
 
 
 def test_resample_gap_hands_the_search_downsampled_frames_with_their_cameras():

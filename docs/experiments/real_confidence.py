@@ -25,7 +25,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).parent))
 from camera_confidence import auroc, labels  # noqa: E402
 
-from sparsepose_lite.files import read_jsonl  # noqa: E402
+from sparsepose_lite.evaluation.records import latest_records  # noqa: E402
 from sparsepose_lite.model.confidence import THRESHOLDS  # noqa: E402
 
 SPLITS = Path(__file__).resolve().parents[2] / "data" / "real" / "splits.json"
@@ -41,7 +41,7 @@ def collect(runs: list[Path], splits: dict[str, list[str]]) -> dict[tuple[str, s
     for run in runs:
         config = json.loads((Path(run) / "evaluate.json").read_text())
         arc = config.get("frame_window") is not None
-        for r in read_jsonl(Path(run) / "records.jsonl"):
+        for r in latest_records(Path(run) / "records.jsonl"):
             conf = r.get("info", {}).get("confidence")
             if conf is None or r["category"] not in set_of:
                 continue

@@ -14,7 +14,8 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
-from sparsepose_lite.files import atomic_write_text, read_jsonl
+from sparsepose_lite.evaluation.records import latest_records
+from sparsepose_lite.files import atomic_write_text
 
 HERE = Path(__file__).resolve().parent
 SPLITS = json.loads((HERE.parents[1] / "data" / "real" / "splits.json").read_text())
@@ -24,7 +25,7 @@ def _cells(protocol: str, captures: list[str], key: str) -> tuple[dict, list, li
     cells: dict[tuple, list[float]] = defaultdict(list)
     runs = sorted((HERE / protocol).glob("seed*/records.jsonl"))
     for path in runs:
-        for r in read_jsonl(path):
+        for r in latest_records(path):  # a rerun's records replace those before
             if r["category"] in captures:
                 cells[r["method"], r["views"]].append(float(r[key]))
     methods = list(dict.fromkeys(m for m, _ in cells))
