@@ -488,10 +488,11 @@ print(f"{len(variants)} variants in {time.perf_counter() - t0:.0f} s")
 
 # %% [markdown]
 # The research log ran the same comparison on more sequences (8 per held-out category, C = 3,
-# 5, 9; section 17 (k)). Its RRA@15, beside the live one:
+# 5, 9; section 17 (k)), with the view head as it was before its fine-tuning on downsampled and
+# photo-like renders (section 18 (d)). Its RRA@15, beside the live one:
 
 # %%
-log_rra15 = {  # docs/learnability.md, section 17 (k), the shipped checkpoint
+log_rra15 = {  # docs/learnability.md, section 17 (k), the view head before section 18 (d)
     "search (as shipped)": 72.9,
     "no centre offsets": 56.5,
     "gravity: the mean up direction": 54.2,  # the log's constant: 22° down, no roll
@@ -560,14 +561,17 @@ n_sets = len(TEST_CATEGORIES)
 print(f"RRA@15: world {100 * world_rra:.0f} %, plain {100 * plain_rra:.0f} %; "
       f"sets below {SET_AGREEMENT_FLOOR}: world {flagged['world']} of {n_sets}, "
       f"plain {flagged['plain']} of {n_sets}")  # fmt: skip
-assert plain_rra < world_rra / 2 and flagged["world"] == 0 and 0 < flagged["plain"] < n_sets
+assert plain_rra < world_rra / 2 and flagged["world"] <= 1 < flagged["plain"] < n_sets
+# a world set below the floor is one the search got partly wrong
+assert all(r["rra@15"] < 1 for r in by_background["world"] if r["agreement"] < SET_AGREEMENT_FLOOR)
 
 # %% [markdown]
 # Without a ground the search's poses are guesses, and the agreement drops with them. The set
-# floor flags none of the world's sets and some of the plain ones, not every one (the counts
-# above): where the object's outline, left in at the mask's edges, matches across views, a set
-# can keep a fair agreement. The log's larger sample
-# (section 17 (m), 16 sequences) found the same. The lesson is general: a method built on a
+# floor flags at most one of the world's sets, one the search got partly wrong, and most of the
+# plain ones, not every one (the counts above): where the object's outline, left in at the
+# mask's edges, matches across views, a set can keep a fair agreement. The log's larger sample
+# (section 17 (m), 16 sequences, the view head before section 18 (d)) flagged none of the
+# world's sets and 10 of the plain ones. The lesson is general: a method built on a
 # prior should measure, on each input, whether the prior held. On real photos with no visible
 # ground this search has nothing to match, and the paper's regression, or a feature matcher,
 # is the better start.
