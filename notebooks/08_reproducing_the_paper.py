@@ -162,7 +162,8 @@ for m in ("sparsepose", "sparsepose-sync"):  # the paper's method: above both fl
     if "opencv" in curves["rra@15"]:  # ... and below OpenCV at every C
         pairs = zip(curves["rra@15"][m][1], curves["rra@15"]["opencv"][1], strict=True)
         assert all(v < o for v, o in pairs), m
-assert span["search"][1] < 65  # short of the paper's 65-80 %
+assert span["search"][0] >= 65  # the search (a departure): within the paper's 65-80 % ...
+assert ahead == list(views)  # ... and ahead of every classical method at every C
 
 # %% [markdown]
 # The figure's lines are the reports' numbers (the figure is drawn from `metrics.csv`, the
@@ -183,9 +184,11 @@ for m in methods:
 # synchronised), stays far lower: above both floors at every C, below OpenCV everywhere. Why:
 # the departures above, about two hours of training on two CPU cores against the paper's three
 # days on two GPUs, and, most likely, a world whose textures make feature matching easier than
-# CO3D's real objects. The ground yaw search leads every classical method at the C printed
-# above and falls behind OpenCV at the largest: the paper's ranking holds for it at small C,
-# but it is not the paper's method, and still short of the paper's 65–80 %.
+# CO3D's real objects. The ground yaw search leads every classical method at every C (printed
+# above) and lies within the paper's 65–80 % (its range is printed above): the paper's ranking
+# holds for it, but it is not the paper's method. It reads the ground and gravity, priors of
+# this world, and it does not grow with C as the others do (the `grows` line above): its joint
+# inference of every view's yaw is nearly as good at C = 3 as at C = 9.
 #
 # **The supplementary thresholds.** The paper's appendix repeats the figure at 10° and 30°.
 # Ours:
@@ -198,11 +201,11 @@ for th in ("rra@10", "rra@15", "rra@30"):
     print(f"best method per C = {views}, {th.upper()}: {leaders}")
 
 # %% [markdown]
-# When this was written, the search led at every C at 30°, up to C = 8 at 15° and up to C = 6
-# at 10°, and OpenCV led the rest: the search's errors are often between 10° and 30° (its
-# gravity and foot come from one 64-pixel frame), while a classical method is either right or
-# unregistered (its RRA barely moves between the thresholds). So the ranking depends on the
-# threshold at large C, where the paper says it does not.
+# The search (or the search refined) leads at every C at all three thresholds (the leaders are
+# printed above), as the paper says its method does. A classical method is either right or
+# unregistered (its RRA barely moves between the thresholds); the search's errors, by
+# contrast, can fall anywhere between the thresholds (its gravity and foot come from one
+# 64-pixel frame), so its curves at 10°, 15° and 30° differ more.
 
 # %% [markdown]
 # ## 3. The cameras from above (the paper's qualitative figure)
@@ -430,11 +433,12 @@ if "init" in nvs_psnr:  # the regression's starts: below BARF alone
 # each line are printed after the list):
 #
 # * **Accuracy against C.** The paper: SparsePose 65–80 %, SfM 20–40 %. Here: the regression
-#   far below both, the search below the paper's range, OpenCV and COLMAP rising steeply with
-#   C. *Does not match* for the paper's method; the search, a departure, leads up to C = 8.
-# * **Accuracy grows with C.** Here too, more slowly. *Matches.*
-# * **Other thresholds.** The paper: the same ranking. Here: at 10° OpenCV overtakes the
-#   search from C = 7 on, at 30° it never does. *Partly.*
+#   far below both, the search within the paper's range, OpenCV and COLMAP rising steeply with
+#   C. *Does not match* for the paper's method; the search, a departure, leads at every C.
+# * **Accuracy grows with C.** Here for OpenCV, COLMAP and the regression, more slowly for
+#   the regression; not for the search, nearly flat from C = 3. *Partly.*
+# * **Other thresholds.** The paper: the same ranking. Here: the search leads at 10°, 15° and
+#   30° at every C. *Matches* (for the departure).
 # * **Cameras from above.** The paper: learned cameras close to the truth where SfM fails.
 #   Here: the learned methods never fail but are often far; SfM fails often, and is close
 #   when it does not. *Partly.*
