@@ -152,3 +152,18 @@ def test_camera_confidence_scores_every_learned_method(capsys):
     aurocs = [float(v) for v in re.findall(r"AUROC ([\d.]+)", out)]
     assert len(aurocs) == 11 and all(0 <= v <= 1 for v in aurocs)
     assert out.count("  threshold: ") == len(methods)
+
+
+@pytest.mark.slow
+def test_nvs_fit_settings_parses_settings_and_prints_each_sequence(capsys):
+    settings = driver("nvs_fit_settings", "parse_settings")(
+        ["steps=5", "resolutions=8,12", "pose_lr=0.002", "rays=64"]
+    )
+    assert (settings.steps, settings.resolutions, settings.pose_lr) == (5, (8, 12), 0.002)
+    assert settings.rays == 64 and isinstance(settings.rays, int)
+    argv = ["data/synthetic/sample", "--sequences", "1", "--views", "3", "--image-size", "16"]
+    driver("nvs_fit_settings")([*argv, "--set", "steps=3", "rays=64", "--perturb", "5"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 2 and lines[1].startswith("mean") and "PSNR" in lines[0]
+    before = float(lines[0].split("error")[1].split("->")[0])
+    assert 2.0 < before < 5.0  # two of three cameras turned by 5 degrees, after the alignment

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 from ..command_options import (
@@ -14,9 +15,12 @@ from ..command_options import (
 )
 from ..folders import output_folder
 from .methods import DEFAULT_METHODS
+from .settings import FitSettings
 
 #: :data:`~.methods.DEFAULT_METHODS` as ``--methods`` takes them.
 DEFAULT_OPTION = ",".join(DEFAULT_METHODS)
+#: The fit's defaults, which ``--steps``, ``--pose-lr`` and ``--pose-warmup`` default to.
+FIT = FitSettings()
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -46,7 +50,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--categories", nargs="+", default=None, help="a subset of the root's categories"
     )
     parser.add_argument(
-        "--steps", type=int, default=400, help="optimisation steps per fit (default: %(default)s)"
+        "--steps",
+        type=int,
+        default=FIT.steps,
+        help="optimisation steps per fit (default: %(default)s)",
     )
     parser.add_argument(
         "--seconds", type=float, default=None, help="time budget per fit (default: none)"
@@ -63,8 +70,17 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--pose-lr",
         type=float,
-        default=1e-3,
+        default=FIT.pose_lr,
         help="pose refinement's learning rate (0: off; default: %(default)s)",
+    )
+    parser.add_argument(
+        "--pose-warmup",
+        type=float,
+        default=FIT.pose_warmup,
+        metavar="SHARE",
+        help="share of the steps at the start during which the poses are held while the grid "
+        "takes shape: 0.25 keeps accurate cameras from drifting, but cameras 10 degrees off "
+        "are then not pulled in (0 to under 1; default: %(default)s)",
     )
     parser.add_argument(
         "--device", default="cpu", help="torch device (only cpu is supported; default: %(default)s)"
@@ -83,6 +99,11 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--steps must be at least 1, got {args.steps}")
     if not args.pose_lr >= 0:  # NaN too
         raise ValueError(f"--pose-lr must be 0 (no pose refinement) or more, got {args.pose_lr}")
+    if not 0 <= args.pose_warmup < 1:  # NaN too
+        raise ValueError(
+            f"--pose-warmup must be at least 0 and under 1 (a share of the steps), "
+            f"got {args.pose_warmup}"
+        )
     if args.seconds is not None and not args.seconds > 0:
         raise ValueError(
             f"--seconds must be more than 0 (or left out: no limit), got {args.seconds}"
@@ -90,13 +111,18 @@ def main(args: argparse.Namespace) -> int:
     # lazy: --help and argument errors answer without torch (so, after the checks)
     from ..baselines.base import without_search_methods
     from ..model import shipped_checkpoint
-    from .fit import FitSettings
     from .report import CSV, FIGURE, method_means
     from .run import CONFIG, novel_views
 
     output_folder(args.out, made_by=CONFIG, force=args.force)  # CONFIG: written first
     apply_run_options(args, plotting=True)
-    settings = FitSettings(steps=args.steps, seconds=args.seconds, pose_lr=args.pose_lr)
+    settings = replace(
+        FIT,
+        steps=args.steps,
+        seconds=args.seconds,
+        pose_lr=args.pose_lr,
+        pose_warmup=args.pose_warmup,
+    )
     methods = parse_methods(args.methods)
     if args.methods == [DEFAULT_OPTION]:
         methods, why = without_search_methods(methods, args.checkpoint or shipped_checkpoint())

@@ -14,6 +14,12 @@ the grid's resolution: the fit starts on a coarse grid (``resolutions[0]``) and 
 trilinear interpolation at evenly spaced steps, so the poses first align to a blurred scene.
 The poses' learning rate decays to a tenth over the fit.
 
+*Warm-up* (``pose_warmup``, off by default). The poses can be held for the first share of the
+steps: while the grid is still empty the photometric gradient says little about the cameras,
+and true cameras drift by about 1° then, most of it in the first 50 steps (1.3 dB on held-out
+views at C = 9). A hold stops that, but lets the grid commit to cameras that are 10° off,
+which are then not pulled in (``docs/learnability.md``, section 20).
+
 **Frames** (:func:`align_similarity`). A method's cameras are in its own frame (a canonical
 frame of an arbitrary scale, ``docs/conventions.md``). Before the fit they are put into the
 truth's world by the similarity that takes their centres onto the true input centres (Umeyama,
@@ -38,6 +44,7 @@ from ..alignment import umeyama
 from ..cameras import camera_centers
 from ..rotations import axis_angle_to_matrix
 from .field import VoxelField, pixel_grid, unproject_pixels
+from .settings import FitSettings
 
 __all__ = [
     "FitSettings",
@@ -116,38 +123,6 @@ def white_background(images: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
     return images * masks + (1.0 - masks)
 
 
-@dataclass(frozen=True)
-class FitSettings:
-    """The fit's settings (the defaults fit 9 views of 64 x 64 in about a minute on one core).
-
-    Attributes:
-        steps: optimisation steps (at most).
-        seconds: a time budget; the fit stops after it (``None``: none).
-        rays: rays per step.
-        samples: samples per ray.
-        resolutions: grid sides, grown at evenly spaced steps (coarse to fine).
-        bound: half the side of the field's cube (world units; the world's objects have a
-            bounding radius of about 0.62).
-        lr: the grid's Adam learning rate.
-        pose_lr: the poses' (decayed to a tenth); 0 turns pose refinement off.
-        mask_weight: weight of the opacity-against-mask error.
-        tv_weight: weight of the density's total variation.
-        seed: the ray draws and jitter.
-    """
-
-    steps: int = 600
-    seconds: float | None = None
-    rays: int = 2048
-    samples: int = 48
-    resolutions: tuple[int, ...] = (16, 24, 32, 48)
-    bound: float = 0.8
-    lr: float = 0.1
-    pose_lr: float = 3e-3
-    mask_weight: float = 0.5
-    tv_weight: float = 1e-3
-    seed: int = 0
-
-
 def _corrected(R, t, omega, delta):
     dR = axis_angle_to_matrix(omega)
     return dR @ R, (dR @ t[..., None])[..., 0] + delta
@@ -221,7 +196,8 @@ def fit_field(
             field.upsample(st.resolutions[switch.index(step) + 1])
             opt = optimiser()
         if st.pose_lr > 0:
-            opt.param_groups[-1]["lr"] = st.pose_lr * 0.1 ** (step / st.steps)
+            held = step < st.pose_warmup * st.steps
+            opt.param_groups[-1]["lr"] = 0.0 if held else st.pose_lr * 0.1 ** (step / st.steps)
         cam = torch.randint(0, C, (st.rays,), generator=gen)
         px = torch.randint(0, H * W, (st.rays,), generator=gen)
         Rc, tc = _corrected(R[cam], t[cam], omega[cam] * free[cam], delta[cam] * free[cam])

@@ -14,6 +14,7 @@ from ..evaluation.run import recorded_checkpoint
 from ..figures import evenly_spread
 from ..files import recorded_path
 from ..model.config import SHIPPED_CHECKPOINT
+from ..nvs.settings import FitSettings
 
 DEFAULT_CHECKPOINT = SHIPPED_CHECKPOINT
 DEFAULT_DATA = Path("data/generated/test")
@@ -68,7 +69,7 @@ class Plan:
     ablation_steps: int | None = None
     nvs_views: list[int] = field(default_factory=list)
     nvs_sequences: int = 3
-    nvs_steps: int = 400
+    nvs_steps: int = FitSettings().steps
     seed: int = 0
     not_installed: dict[str, str] = field(default_factory=dict)
 

@@ -4,6 +4,7 @@ pose refinement, the alignments, and the command line."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 import torch
@@ -18,7 +19,7 @@ from sparsepose_lite.nvs.fit import (
     render_views,
 )
 from sparsepose_lite.nvs.run import score_images
-from sparsepose_lite.rotations import axis_angle_to_matrix
+from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle
 
 SAMPLE = "data/synthetic/sample"
 
@@ -138,6 +139,59 @@ def test_pose_refinement_reduces_an_injected_error():
     assert before > 1.0 and after < 0.4 * before, (before, after)
 
 
+def _median_rotation_error(R_x: torch.Tensor, t_x: torch.Tensor, R, t) -> float:
+    """Median degrees between cameras ``(C, 3, 3), (C, 3)`` aligned onto ``R, t`` and those."""
+    A = align_similarity(R_x.double(), t_x.double(), R.double(), t.double())
+    R_a, _ = A.cameras(R_x.double(), t_x.double())
+    return float(torch.rad2deg(geodesic_angle(R_a, R.double())).median())
+
+
+def test_poses_are_held_during_the_warmup():
+    images, masks, K, R, t = _scene(4, size=12)
+    R_bad = axis_angle_to_matrix(torch.tensor([0.0, 0.1, 0.0])) @ R
+    base = FitSettings(steps=6, rays=64, samples=8, resolutions=(8,), pose_lr=1e-2)
+    _, R_held, t_held, _ = fit_field(
+        images, masks, K, R_bad, t, replace(base, pose_warmup=5 / 6 + 1e-3)
+    )
+    assert torch.equal(R_held, R_bad) and torch.equal(t_held, t)
+    _, R_moved, _, _ = fit_field(images, masks, K, R_bad, t, replace(base, pose_warmup=0.5))
+    assert torch.equal(R_moved[0], R_bad[0])  # camera 0 holds the gauge
+    assert not torch.allclose(R_moved[1:], R_bad[1:], atol=1e-4)
+
+
+@pytest.mark.slow
+def test_the_default_refinement_halves_errors_of_5_to_10_degrees():
+    # Cameras 1..7 of 8 turned by 5 to 10 degrees about random axes through their centres; the
+    # fit with the default steps and pose settings (a small grid and few rays for speed).
+    images, masks, K, R, t = _scene(8)
+    g = torch.Generator().manual_seed(1)
+    omega = torch.randn(8, 3, generator=g)
+    angles = torch.linspace(5.0, 10.0, 8)
+    omega = omega / omega.norm(dim=-1, keepdim=True) * torch.deg2rad(angles)[:, None]
+    omega[0] = 0
+    dR = axis_angle_to_matrix(omega)
+    R_bad, t_bad = dR @ R, (dR @ t[..., None])[..., 0]
+    settings = replace(FitSettings(), rays=256, samples=24, resolutions=(8, 12, 16))
+    _, R_fit, t_fit, _ = fit_field(images, masks, K, R_bad, t_bad, settings)
+    before = _median_rotation_error(R_bad, t_bad, R, t)
+    after = _median_rotation_error(R_fit, t_fit, R, t)
+    assert before > 4.0 and after < 0.5 * before, (before, after)
+
+
+def test_the_commands_fit_defaults_are_the_fits():
+    import argparse
+
+    from sparsepose_lite.nvs.cli import configure_parser
+    from sparsepose_lite.reproduce import make_plan
+
+    parser = argparse.ArgumentParser()
+    configure_parser(parser)
+    args = parser.parse_args(["--data", "d", "--out", "o"])
+    fit = FitSettings()
+    assert (args.steps, args.pose_lr, args.pose_warmup) == (fit.steps, fit.pose_lr, fit.pose_warmup)
+    assert make_plan("full", checkpoint="m.pt", data=SAMPLE).nvs_steps == fit.steps
+
+
 def test_alignment_undoes_a_similarity_and_places_coincident_cameras():
     eye = torch.tensor([[2.0, 0, 0.5], [0, 2, 0.3], [-2, 0.2, 0.8], [0.1, -2, 0.2]])
     R, t = look_at(eye.double(), torch.zeros(3, dtype=torch.float64))
@@ -215,6 +269,8 @@ def test_reproduce_full_runs_novel_views_and_quick_does_not(tmp_path):
     [
         (["--pose-lr", "-1"], "--pose-lr must be 0 (no pose refinement) or more, got -1.0"),
         (["--pose-lr", "nan"], "--pose-lr must be 0"),
+        (["--pose-warmup", "1"], "--pose-warmup must be at least 0 and under 1"),
+        (["--pose-warmup", "-0.1"], "--pose-warmup must be at least 0 and under 1"),
         (["--seconds", "0"], "--seconds must be more than 0"),
         (["--image-size", "8"], "--image-size 8: below the smallest image side"),
         (["--heldout", "0"], "--heldout 0: must be at least 2"),
