@@ -265,3 +265,18 @@ def test_a_refiner_drawing_hull_points_reads_the_batchs_masks(monkeypatch):
     }
     out = run_refiner(HullRefiner(cfg, 16), batch, torch.Generator().manual_seed(0))
     assert out["R_steps"].shape == (3, B, C, 3, 3) and torch.isfinite(out["t_steps"]).all()
+
+
+@pytest.mark.slow
+def test_nvs_fit_settings_parses_settings_and_prints_each_sequence(capsys):
+    settings = driver("nvs_fit_settings", "parse_settings")(
+        ["steps=5", "resolutions=8,12", "pose_lr=0.002", "rays=64"]
+    )
+    assert (settings.steps, settings.resolutions, settings.pose_lr) == (5, (8, 12), 0.002)
+    assert settings.rays == 64 and isinstance(settings.rays, int)
+    argv = ["data/synthetic/sample", "--sequences", "1", "--views", "3", "--image-size", "16"]
+    driver("nvs_fit_settings")([*argv, "--set", "steps=3", "rays=64", "--perturb", "5"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 2 and lines[1].startswith("mean") and "PSNR" in lines[0]
+    before = float(lines[0].split("error")[1].split("->")[0])
+    assert 2.0 < before < 5.0  # two of three cameras turned by 5 degrees, after the alignment
