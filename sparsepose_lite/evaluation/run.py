@@ -289,6 +289,26 @@ def warn_failures(
             )
 
 
+def _checked_arguments(methods, views, sequences, checkpoint, frame_window) -> dict | None:
+    """:func:`evaluate`'s checks before any work (``ValueError`` naming the argument); the
+    resolved checkpoint (:func:`resolve_checkpoint`) or ``None``."""
+    from ..baselines import method_info
+
+    if sequences < 1:
+        raise ValueError(f"--sequences must be at least 1, got {sequences}")
+    for m in methods:
+        method_info(m)  # unknown names fail before any work
+    ckpt = resolve_checkpoint(methods, checkpoint)
+    if ckpt:
+        _check_views_fit(ckpt["path"], views)
+    if frame_window is not None and frame_window < max(views):
+        raise ValueError(
+            f"--frame-window {frame_window} is smaller than C = {max(views)}: "
+            f"give a window of at least {max(views)} frames"
+        )
+    return ckpt
+
+
 def evaluate(
     data: str | os.PathLike,
     methods: list[str],
@@ -324,23 +344,12 @@ def evaluate(
         ``summary.json``'s content: ``config``, ``methods``, ``views``, ``holds`` (what the
         root's evaluated categories are), ``checkpoint`` and ``results``.
     """
-    from ..baselines import get_method, method_info
+    from ..baselines import get_method
     from .reports import write_reports
 
     root, out = Path(data), Path(out)
-    if sequences < 1:
-        raise ValueError(f"--sequences must be at least 1, got {sequences}")
-    for m in methods:
-        method_info(m)  # unknown names fail before any work
-    ckpt = resolve_checkpoint(methods, checkpoint)
-    if ckpt:
-        _check_views_fit(ckpt["path"], views)
+    ckpt = _checked_arguments(methods, views, sequences, checkpoint, frame_window)
     ckpt_sha = ckpt["sha256"] if ckpt else None
-    if frame_window is not None and frame_window < max(views):
-        raise ValueError(
-            f"--frame-window {frame_window} is smaller than C = {max(views)}: "
-            f"give a window of at least {max(views)} frames"
-        )
     cats = readable_categories(root, root_categories(root, categories))
 
     out.mkdir(parents=True, exist_ok=True)
