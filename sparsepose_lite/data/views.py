@@ -87,7 +87,8 @@ def view_batch(
             :func:`photo_frames`.
 
     Returns:
-        ``images (N, 3, S, S)`` float in [0, 1], ``masks (N, S, S)`` (object, 0/1), ``K``,
+        ``images (N, 3, S, S)`` float in [0, 1], ``masks (N, S, S)`` (the object's cover of
+        each pixel: 0/1 rendered at ``S``, fractions where downsampled), ``K``,
         ``R (N, 3, 3)``, ``t (N, 3)`` (OpenCV world-to-camera), ``ground_z (N,)`` (the ground's
         height under each frame's object; world +z up, object centred on the z axis).
     """
