@@ -35,6 +35,8 @@
 # 6. The shipped refiner at work from perturbed true poses: it barely moves them.
 # 7. A refiner trained to correct poses (a second shipped checkpoint): the error falling over
 #    the steps on short arcs, and where it stops helping: views that do not overlap.
+# 8. The paper's first ablation, initial estimate alone against initial estimate plus
+#    refinement, with a refiner trained live from the initializer's own output.
 #
 # > **Departures from the paper.** The shipped checkpoint (`sparsepose_lite/checkpoints/
 # > MODEL_CARD.md`) is the package's `quick` model, trained in about two CPU hours. Where this
@@ -49,10 +51,12 @@
 # > (section 4). Section 6 starts the refiner from perturbed true poses (`start=` of the
 # > model), which the paper does not do: it always starts from the initial estimate.
 #
-# Everything comes from the installed package; about two minutes of CPU time.
+# Everything comes from the installed package; about three minutes of CPU time.
 
 # %%
+import copy
 import math
+import time
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -65,6 +69,7 @@ from sparsepose_lite.data.heldout import heldout_dataset
 from sparsepose_lite.encoding import fourier_encode, fourier_encoding_dim
 from sparsepose_lite.exercises import reference_solution
 from sparsepose_lite.model import get_preset, load_model, load_with_refiner, shipped_checkpoint
+from sparsepose_lite.model.losses import SparsePoseLoss
 from sparsepose_lite.model.refiner import ball_center_and_radius, sample_ball, sample_features
 from sparsepose_lite.model.start_poses import perturb_poses
 from sparsepose_lite.rotations import axis_angle_to_matrix, geodesic_angle, matrix_to_axis_angle
@@ -202,6 +207,44 @@ print(f"visible points per view, of P = {inside.shape[-1]}:", inside.sum(-1).tol
 assert (inside.sum(-1) < inside.shape[-1]).all()  # no view sees every point
 _, valid = sample_features(torch.zeros(1, 5, 1, 16, 16), points, K, R_true, t_true, (64, 64))
 assert torch.equal(valid[0], inside)
+
+# %% [markdown]
+# Why so few? Compare the ball with what each crop sees. A 64-pixel crop with focal length `f`
+# (pixels) sees, at distance `d` from its camera, a square of half-side `32 d / f`. Seen from
+# above (the x–z plane of the canonical frame), each camera's field of view is a wedge; the
+# ball `B(c, r/2)` is drawn in green and the object's centre is where the wedges cross:
+
+# %%
+half_fov = [float(32.0 / K[0, i, 0, 0]) for i in range(5)]  # tan of the half field of view
+dist_c = (centres - c[0]).norm(dim=-1)
+fig, ax = plt.subplots(figsize=(4.6, 4.6))
+for i in range(5):
+    Rt = R_true[0, i].T  # camera-to-world rotation
+    for side in (-1.0, 1.0):
+        edge = Rt @ torch.tensor([side * half_fov[i], 0.0, 1.0])
+        end = centres[i] + 1.6 * float(dist_c[i]) * edge / edge.norm()
+        ax.plot([centres[i, 0], end[0]], [centres[i, 2], end[2]], color=f"C{i}", lw=0.9)
+    ax.plot(centres[i, 0], centres[i, 2], "o", color=f"C{i}")
+    ax.annotate(f" {i}", (float(centres[i, 0]), float(centres[i, 2])))
+ax.add_patch(plt.Circle((float(c[0, 0]), float(c[0, 2])), float(r[0]) / 2, fill=False,
+                        color="tab:green", lw=1.5))  # fmt: skip
+ax.plot(points[0, :, 0], points[0, :, 2], ".", color="tab:green", ms=3)
+ax.set_aspect("equal")
+ax.set_xlabel("x")
+ax.set_ylabel("z")
+ax.set_title("fields of view (from above) and the sample ball", fontsize=10)
+fig.tight_layout()
+plt.show()
+crop_half = [h * float(d) for h, d in zip(half_fov, dist_c, strict=True)]
+print(f"ball radius r/2 = {float(r[0]) / 2:.2f}")
+print("half-side each crop sees at the ball's centre:", [round(x, 2) for x in crop_half])
+assert all(2 * x < float(r[0]) / 2 for x in crop_half)  # the ball: over twice as wide
+
+# %% [markdown]
+# The ball is more than twice as wide as what any crop sees at its centre, and the crops look
+# at it from different sides: a point far from the centre falls outside some of the views, and
+# the points that land inside a view but off the object read ground or backdrop. Exercise 1
+# counts the points every view sees.
 
 # %% [markdown]
 # ## 3. Bilinear feature reads
@@ -552,6 +595,103 @@ assert all(curves_w6[None, s][-1] > 30.0 for s in sigmas)
 assert float(curves_w6[None, sigmas[0]][0]) < 10.0  # the narrowest starts were close
 
 # %% [markdown]
+# ## 8. From the pipeline's own start: the paper's first ablation
+#
+# The paper's refiner starts from the initial estimate, and its first ablation removes the
+# refiner: initial estimate alone against initial estimate plus refinement. Sections 6 and 7
+# answered it for two refiners trained otherwise (the shipped one end to end, the companion
+# from perturbed poses). Here a third is trained live, for the job itself: the shipped
+# refiner, trained again alone from the initializer's real output, on 6-frame arcs of the
+# training categories, with the loss on every step. The encoder and the initializer are frozen,
+# so their outputs (the feature maps and the start poses) are computed once and cached, and
+# each training step runs the refiner alone.
+
+
+# %%
+def cached(batch):
+    """``batch`` with the frozen encoder's feature maps and the initializer's start poses."""
+    b = dict(batch)
+    with torch.no_grad():
+        b["fmap"], gvec = model.encode(b["images"], b["mask"])
+        b["R0"], b["t0"], _ = model.initializer(gvec, b["mask"])
+    return b
+
+
+def refine_cached(refiner, b, idx, gen):
+    """``(R_steps, t_steps)`` of ``refiner`` on the cached sequences ``idx`` of ``b``, from
+    the initializer's start (step 0)."""
+    steps = refiner(
+        b["fmap"][idx], b["K"][idx], (64, 64), b["mask"][idx], b["R0"][idx], b["t0"][idx], gen
+    )
+    return (
+        torch.stack([b["R0"][idx]] + [R for R, _ in steps]),
+        torch.stack([b["t0"][idx]] + [t for _, t in steps]),
+    )
+
+
+def from_the_start(refiner, b):
+    """Per sequence ``(start, final)`` median error over the free cameras (degrees)."""
+    with torch.no_grad():
+        Rs, _ = refine_cached(refiner, b, slice(None), torch.Generator().manual_seed(1))
+    err = torch.rad2deg(geodesic_angle(Rs, b["R"][None]))[:, :, 1:].quantile(0.5, dim=-1)
+    return err[0], err[-1]
+
+
+t_live = time.perf_counter()
+train_ds = heldout_dataset(5, 4, cfg.image_size, split="train", frame_window=6, seed=7)
+train_b = cached(to_model_batch(collate([train_ds[i] for i in range(len(train_ds))]), "cpu"))
+test_b = {w: cached(batches[w]) for w in (6, 15)}  # section 6's held-out sequences
+live = copy.deepcopy(model.refiner).train()
+loss_fn = SparsePoseLoss(cfg.replace(loss_on_all_steps=True))
+opt = torch.optim.Adam(live.parameters(), lr=1e-3)
+gen = torch.Generator().manual_seed(0)
+LIVE_STEPS = 150
+for _ in range(LIVE_STEPS):
+    idx = torch.randperm(len(train_b["R"]), generator=gen)[:8]
+    R_st, t_st = refine_cached(live, train_b, idx, gen)
+    truth = {k: train_b[k][idx] for k in ("R", "t", "mask")}
+    loss, _ = loss_fn({"R_steps": R_st, "t_steps": t_st}, truth)
+    opt.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(live.parameters(), 1.0)
+    opt.step()
+live.eval()
+print(f"{LIVE_STEPS} steps on {len(train_b['R'])} training sequences in "
+      f"{time.perf_counter() - t_live:.0f} s")  # fmt: skip
+rows = {}
+for w, b in test_b.items():
+    for name, net in (("shipped", model.refiner), ("companion (w6)", refined.refiner),
+                      ("live", live)):  # fmt: skip
+        start, final = from_the_start(net, b)
+        rows[w, name] = (float(start.quantile(0.5)), float(final.quantile(0.5)),
+                         float((final < start).double().mean()))  # fmt: skip
+    print(f"views {WINDOWS[w]}: initial estimate alone {rows[w, 'live'][0]:.2f} deg")
+    for name in ("shipped", "companion (w6)", "live"):
+        s0, s1, low = rows[w, name]
+        print(f"  + {name:15s} refiner: {s1:.2f} deg ({s1 - s0:+.2f}), "
+              f"lowered on {100 * low:.0f} % of the sequences")  # fmt: skip
+cell_deg = math.degrees(math.atan(64 / 16 / float(test_b[6]["K"][..., 0, 0].mean())))
+print(f"one feature cell (4 pixels) spans {cell_deg:.1f} deg of view")
+
+# %% [markdown]
+# Stated plainly: in this reproduction the paper's first ablation comes out the other way.
+# None of the three refiners takes the initial estimate more than a fraction of a degree
+# closer, and the one trained for exactly this job ends within a fraction of a degree of
+# where it started. In the paper's ablation the full model beats the initial estimate alone
+# at every number of views, and the initial estimate alone is about as good as classical SfM.
+# One reason is visible in the last line: on short arcs the initial estimate is already
+# within about one cell of the 16 × 16 feature map the refiner reads, so the features have
+# nothing finer to say; the paper reads DINO features at 224 pixels. The other is section 7's:
+# on wide baselines, where the start is far off, the views hardly overlap, and what the
+# refiner reads does not compare them (`docs/learnability.md`, section 18, measures both).
+
+# %%
+for w in (6, 15):
+    assert abs(rows[w, "live"][1] - rows[w, "live"][0]) < 0.5  # no real change from its start
+    assert all(rows[w, n][1] > rows[w, n][0] - 0.5 for n in ("shipped", "companion (w6)"))
+assert rows[6, "live"][0] < 2.0 * cell_deg  # the start is within about a cell
+
+# %% [markdown]
 # ## Summary
 #
 # * The refiner samples points in the ball `B(c, r/2)` around the least-squares intersection
@@ -568,6 +708,10 @@ assert float(curves_w6[None, sigmas[0]][0]) < 10.0  # the narrowest starts were 
 #   step, corrects perturbed poses on short arcs, most of it in the first step, from 10–25° and
 #   from wider starts too; on the whole orbit it makes them worse, even from starts a few
 #   degrees off. A refiner trained where views overlap fails where they do not.
+# * From the pipeline's own start, no refiner here gains more than a fraction of a degree, the
+#   one trained live for that job included: on short arcs the start is already within about
+#   one feature cell. The paper's first ablation (refinement beats the initial estimate) is
+#   not reproduced at this resolution.
 #
 # ## Exercises
 #
