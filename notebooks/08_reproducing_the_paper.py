@@ -261,8 +261,9 @@ print(f"RRA@15 after 0 steps {ys[0]:.1f} %, best {max(ys):.1f} %, after {xs[-1]}
 # RGB instead of features, (6) no robust kernel. The full model is best, and (1) alone scores
 # about as well as classical SfM.
 #
-# The committed evaluations hold no ablation runs (trained from scratch on the whole orbit,
-# nothing learns in a CPU budget), so their figure folders leave the panel out. The package
+# The committed evaluations hold no ablation runs yet (`reproduce --full` trains each as a
+# fresh refiner on the shipped model's frozen trunk and scores it on the whole protocol), so
+# their figure folders leave the panel out. The package
 # measured the paper's ablations where its refiner does learn: each a fresh refiner trained
 # alone for 600 steps on top of the shipped model's initial estimate, and scored on views
 # from **15 consecutive frames**, not the whole orbit (`docs/ablations_w15/`):

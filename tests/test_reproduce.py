@@ -147,22 +147,22 @@ def test_plans():
         rp.make_plan("slow")
 
 
-def test_ablations_are_trained_with_one_budget_and_evaluated(run, tmp_path, monkeypatch):
-    """The wiring of --full's ablations (training itself is tested in test_train): each
-    switch of ABLATIONS once, the same budget, its model evaluated into ablations/NAME."""
+def test_ablations_are_refiner_fine_tunes_on_the_checkpoint_trunk(run, tmp_path, monkeypatch):
+    """The wiring of --full's ablations (training itself is tested in test_train): each switch
+    of ABLATIONS but (1) once, a fresh refiner on the checkpoint's frozen trunk, one budget;
+    (1) the checkpoint's own initial estimate; every one evaluated into ablations/NAME."""
     import sparsepose_lite.train as train_mod
     from sparsepose_lite.figures import ABLATIONS, find_ablations
-    from sparsepose_lite.model import SparsePose, SparsePoseConfig
+    from sparsepose_lite.model import load_model
     from sparsepose_lite.model.inference import save_model
-    from sparsepose_lite.train import get_run_preset
+    from sparsepose_lite.reproduce.ablations import ABLATION_LR, PAPER_LOSS
 
     d, plan, _ = run
     calls = []
 
     def fake_train(cfg, out_dir, resume=False, progress=True, **kw):
         calls.append((cfg, out_dir, resume))
-        model = SparsePose(SparsePoseConfig(**{**TINY, **cfg.model_overrides}))
-        save_model(model, out_dir / "model.pt")
+        save_model(load_model(cfg.init_from).paper, out_dir / "model.pt")
         return {"step": cfg.steps}
 
     monkeypatch.setattr(train_mod, "train", fake_train)
@@ -171,17 +171,25 @@ def test_ablations_are_trained_with_one_budget_and_evaluated(run, tmp_path, monk
         tmp_path,
         progress=False,
     )
-    paper_loss = {"robust_loss": True, "robust_scale_init": "auto"}
-    preset = get_run_preset("quick").model_overrides  # the tiny checkpoint has no run config
-    assert [c[0].model_overrides for c in calls] == [
-        {**preset, **paper_loss, **sw} for _, sw in ABLATIONS.values()
-    ]
-    assert calls[-1][0].model_overrides["robust_loss"] is False  # (6) differs from the full
-    assert all(c[0].init_from is None for c in calls)
-    assert {c[0].steps for c in calls} == {7} and len({c[0].batch_size for c in calls}) == 1
-    assert info["budget"]["steps"] == 7 and "quick preset" in info["budget"]["source"]
+    trained = [n for n, (_, sw) in ABLATIONS.items() if not sw.get("init_only")]
+    assert [c[1].parent.name for c in calls] == trained
+    shipped = load_model(plan.checkpoint).paper
+    for (cfg, _, _), name in zip(calls, trained, strict=True):
+        switch = ABLATIONS[name][1]
+        assert cfg.train_only == ("refiner",) and cfg.steps == 7 and cfg.lr == ABLATION_LR
+        start = load_model(cfg.init_from).paper
+        assert start.cfg == shipped.cfg.replace(**{**PAPER_LOSS, **switch})
+        for part in ("encoder", "initializer"):  # the shared trunk, bit for bit
+            mine = getattr(start, part).state_dict()
+            for k, v in getattr(shipped, part).state_dict().items():
+                assert k not in mine or torch.equal(mine[k], v), (name, k)
+    no_robust = next(c[0] for c in calls if c[1].parent.name == "no_robust")
+    assert no_robust.model_overrides["robust_loss"] is False  # (6) differs from the full model
+    assert calls[0][0].model_overrides["robust_loss"] is True
+    assert len({c[0].batch_size for c in calls}) == 1 and info["budget"]["steps"] == 7
     found, missing = find_ablations(tmp_path / "ablations")
     assert set(found) == set(ABLATIONS) and missing == []
+    assert {r["method"] for r in found["init_only"]} == {"init"}
 
 
 def test_figures_cli_on_a_reproduce_folder_reuses_its_caches(run):

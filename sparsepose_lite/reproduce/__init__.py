@@ -15,16 +15,14 @@ Steps (each resumes where an interrupted run stopped):
    initial estimate ``init``) and the baselines (``identity``, ``random``, ``opencv``,
    ``colmap``) into ``OUT/eval``. A baseline whose library is not installed is skipped, with
    one line saying so, and the report lists it.
-3. **Ablations** (``--full`` only): :func:`sparsepose_lite.train.train` once per switch of
-   :data:`sparsepose_lite.figures.ABLATIONS` with the *same budget*: the run config the
-   checkpoint was trained with (its ``run_config``; the ``quick`` preset if it has none) --
-   the same steps, batch size, learning rate, curriculum and data -- with only the ablation's
-   model switch changed (``--ablation-steps`` overrides the steps of all of them alike).
-   Every run starts from scratch (a checkpoint fine-tuned from an earlier stage, ``init_from``,
-   gives its budget but not its starting weights, which no ablation could share), and the
-   ``full`` model is the paper's, with the adaptive robust kernel (``robust_scale_init="auto"``)
-   even where the checkpoint trained without it, so that ablation (6) differs from it.
-   Each is evaluated like the checkpoint (method ``sparsepose``) into ``OUT/ablations/NAME``.
+3. **Ablations** (``--full`` only; :mod:`~.ablations`): each switch of
+   :data:`sparsepose_lite.figures.ABLATIONS` as a fine-tune from a shared trunk: the
+   checkpoint's encoder and initializer, frozen, under a fresh refiner with the switch,
+   trained alone for 600 steps (``--ablation-steps``) with the views of the checkpoint's run
+   config and the paper's loss (the adaptive robust kernel; the plain loss in (6)). (1), the
+   initial pose alone, is the checkpoint's own initial estimate. Each is evaluated like the
+   checkpoint into ``OUT/ablations/NAME``. The paper trains each variant end to end; here
+   only the part the variant changes is trained again.
 4. **Novel views** (``--full`` only; ``sparsepose-lite nvs``, :mod:`sparsepose_lite.nvs`):
    a voxel field fit from ``gt``'s and each method's cameras (but ``random``'s) on 3
    sequences at C = 3 and 9, scored on held-out frames, into ``OUT/nvs``.
@@ -35,7 +33,7 @@ Steps (each resumes where an interrupted run stopped):
 The quick plan: every held-out category, 1 sequence each, C in {3, 5, 7, 9}; the camera-centre
 figure on 2 sequences at C = 3 and 9; the LSTM-steps curve on C = 3, 6, 9. The full plan: 13
 sequences per category (8 categories: 104 sequences per C, at least 100), C = 3..9, the
-seven ablation runs and the novel-view fits: hours on 2 CPU cores (measured: the quick plan
+six refiner runs of the ablations and the novel-view fits: hours on 2 CPU cores (measured: the quick plan
 took about 4 minutes with the CPU shared; COLMAP and OpenCV take about 5 s per 9-view sequence
 there; a novel-view fit about a minute).
 
@@ -59,12 +57,12 @@ from .plan import (
 # The steps and the report import torch: they load on first use, so that the command line's
 # --help answers without torch.
 _LAZY = {
-    "base_run_config": "run",
+    "base_run_config": "ablations",
     "check_targets": "report",
     "ensure_test_set": "run",
     "machine_info": "report",
     "reproduce": "run",
-    "run_ablations": "run",
+    "run_ablations": "ablations",
     "write_report": "report",
 }
 __getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -69,7 +69,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--ablation-steps",
         type=int,
         default=None,
-        help="steps of each ablation run (default: the checkpoint's budget)",
+        help="steps of each ablation's refiner-only run (default: 600)",
     )
     parser.add_argument("--no-ablations", action="store_true", help="with --full: skip them")
     add_force_option(parser)

@@ -21,6 +21,8 @@ DEFAULT_DATA = Path("data/generated/test")
 DEFAULT_OUT = Path("results")
 #: What ``reproduce`` writes into its output folder (its record, ``reproduce.json``, last).
 RECORD = "reproduce.json"
+#: Refiner-only steps of each ablation run (``--ablation-steps`` overrides).
+ABLATION_STEPS = 600
 WRITES = ("eval", "figures", "nvs", "ablations", "REPORT.md", RECORD)
 #: How ``reproduce`` writes a test root that does not exist yet (``generate``'s arguments).
 GENERATE_SETTINGS = {"frames": 100, "image_size": 128, "seed": 0}
@@ -43,7 +45,7 @@ class Plan:
         steps_views, steps_sequences: the LSTM-steps figure (``steps_views`` ``None``: 3 of
             ``views``, the first, the middle and the last).
         ablations: train and evaluate the ablations.
-        ablation_steps: steps of every ablation run (``None``: the checkpoint's budget).
+        ablation_steps: steps of every ablation run (``None``: :data:`ABLATION_STEPS`).
         nvs_views, nvs_sequences, nvs_steps: the novel-view comparison (``sparsepose-lite nvs``
             with ``gt`` and the methods but ``random``): its C values (empty: not run), the
             sequences in all and the steps of each fit.
@@ -90,12 +92,8 @@ class Plan:
             f"{', '.join(map(str, self.steps_views))}",
             "- ablations: "
             + (
-                "trained and evaluated (same budget"
-                + (
-                    f", {self.ablation_steps} steps each)"
-                    if self.ablation_steps
-                    else " as the checkpoint's run config)"
-                )
+                "a fresh refiner each, trained alone on the checkpoint's trunk for "
+                f"{self.ablation_steps or ABLATION_STEPS} steps, and evaluated"
                 if self.ablations
                 else "not run (figure lists them as missing unless "
                 "OUT/ablations holds them; `--full` runs them)"

@@ -212,9 +212,10 @@ def _ablation_lines(ablations: dict | None) -> list[str]:
     return [
         "## Ablation budget",
         "",
-        f"Every ablation trained with {b['source']}: {b['steps']} steps, batch "
-        f"{b['batch_size']}, lr {b['lr']}, curriculum {b['curriculum']}, data "
-        f"{b['data']}; only the switch changes.",
+        f"Every ablation but (1): {b['recipe']}, {b['steps']} steps, batch "
+        f"{b['batch_size']}, lr {b['lr']}, with the views of {b['source']} (curriculum "
+        f"{b['curriculum']}, data {b['data']}); only the switch changes. (1) is the "
+        "checkpoint's own initial estimate.",
         "",
         "| ablation | switch | seconds (train + evaluate) |",
         "|---|---|---:|",

@@ -10,18 +10,16 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from .. import train as training
-from .._checks import load_torch_file
 from ..baselines import method_info, usable_methods
 from ..baselines.base import without_search_methods
 from ..data.generate import generate
 from ..evaluation import evaluate
-from ..figures import ABLATIONS, make_figures
+from ..figures import make_figures
 from ..files import atomic_write_text, read_json
 from ..nvs.fit import FitSettings
 from ..nvs.methods import GROUND_TRUTH
 from ..nvs.run import novel_views
-from ..train import RunConfig, get_run_preset
+from .ablations import run_ablations
 from .plan import DEFAULT_OUT, Plan, check_checkpoint, recorded_plan
 from .report import machine_info, write_report
 
@@ -66,76 +64,6 @@ def ensure_test_set(plan: Plan, progress: bool = True) -> dict[str, Any]:
         **settings,
     )
     return {"generated": summary["written"], "seconds": summary["seconds"], **settings}
-
-
-def base_run_config(checkpoint: str | os.PathLike):
-    """The :class:`~sparsepose_lite.train.RunConfig` the checkpoint was trained with, or the
-    ``quick`` preset (with a note) when the checkpoint does not carry a readable one."""
-
-    ckpt = load_torch_file(checkpoint, what="sparsepose-lite checkpoint")
-    text = ckpt.get("run_config") if isinstance(ckpt, dict) else None
-    if text:
-        try:
-            return RunConfig.from_dict(json.loads(text)), "the checkpoint's run config"
-        except (ValueError, TypeError) as err:
-            note = f"quick preset (the checkpoint's run config is unreadable: {err})"
-            return get_run_preset("quick"), note
-    return get_run_preset("quick"), "quick preset (the checkpoint carries no run config)"
-
-
-def run_ablations(plan: Plan, out: Path, progress: bool = True) -> dict[str, Any]:
-    """Train (or resume) and evaluate every ablation of :data:`~sparsepose_lite.figures.
-    ABLATIONS` into ``out/ablations/NAME`` (the run itself in ``NAME/run``)."""
-    base, source = base_run_config(plan.checkpoint)
-    weights = base.model_overrides.get("encoder_weights")
-    if weights and not Path(weights).is_file():
-        raise FileNotFoundError(
-            f"the ablations train like the checkpoint, which started from the pretrained encoder "
-            f"{weights}: not found (run `sparsepose-lite pretrain-encoder`, or skip the ablations "
-            "with --no-ablations)"
-        )
-    if plan.ablation_steps:
-        base = replace(
-            base,
-            steps=int(plan.ablation_steps),
-            lr_decay_step=min(base.lr_decay_step, int(plan.ablation_steps)),
-        )
-    info: dict[str, Any] = {
-        "budget": {
-            "source": source,
-            "steps": base.steps,
-            "batch_size": base.batch_size,
-            "lr": base.lr,
-            "curriculum": base.curriculum,
-            "data": base.data,
-        },
-        "runs": {},
-    }
-    if base.init_from:
-        info["budget"]["init_from dropped"] = base.init_from
-        base = replace(base, init_from=None)
-    paper_loss = {"robust_loss": True, "robust_scale_init": "auto"}
-    for name, (label, switch) in ABLATIONS.items():
-        cfg = replace(base, model_overrides={**base.model_overrides, **paper_loss, **switch})
-        run_dir = out / "ablations" / name / "run"
-        t0 = time.perf_counter()
-        print(f"reproduce: ablation {label}: training {cfg.steps} steps in {run_dir}")
-        training.train(
-            cfg, run_dir, resume=(run_dir / "checkpoint.pt").is_file(), progress=progress
-        )
-        evaluate(
-            plan.data,
-            ["sparsepose"],
-            plan.views,
-            plan.sequences,
-            out / "ablations" / name,
-            checkpoint=str(run_dir / "model.pt"),
-            categories=plan.categories,
-            seed=plan.seed,
-            progress=progress,
-        )
-        info["runs"][name] = {"label": label, "switch": switch, "seconds": time.perf_counter() - t0}
-    return info
 
 
 def run_novel_views(plan: Plan, out: Path, progress: bool = True) -> list[dict]:
