@@ -196,8 +196,8 @@ plt.show()
 # sets are put in the package's canonical frame (camera 0 at the identity, at unit distance
 # from the principal-ray intersection; notebook 01), and each error is divided by the scene
 # scale of the canonical ground truth (the largest distance from the centres' centroid to a
-# centre, as for `cc`). Another normalisation would give other numbers. There is no alignment step: camera 0 *is* the
-# alignment, so an error in camera 0 shows up in every other camera.
+# centre, as for `cc`). Another normalisation would give other numbers. There is no alignment
+# step: camera 0 *is* the alignment, so an error in camera 0 shows up in every other camera.
 
 # %%
 Rg_c, tg_c = canonicalize(R_gt, t_gt)

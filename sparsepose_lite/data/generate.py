@@ -42,9 +42,9 @@ import threading
 import time
 from pathlib import Path
 
+from .._checks import check_image_side
 from ..files import check_resume_manifest
 from ..folders import writable_folder
-from ..model.config import check_image_side
 from . import sequence_writer
 from .co3d import (
     FRAME_ANNOTATIONS,

@@ -33,6 +33,8 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
+from .._checks import check_image_side
+
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
 """The checkpoint this package ships (trained by this code; see ``checkpoints/MODEL_CARD.md``)."""
 
@@ -50,30 +52,6 @@ _CHOICES = {
     "rotation_loss": ("frobenius", "quaternion"),
     "translation_residual": ("squared", "l2"),
 }
-
-
-#: The smallest image side the model takes: its CNN encoder's four stride-2 stages leave one
-#: feature cell of a 16-pixel side (the presets use 64 and 224).
-MIN_IMAGE_SIDE = 16
-
-
-def check_image_side(side: int, what: str) -> None:
-    """Raise ``ValueError`` if ``side`` (pixels) is below :data:`MIN_IMAGE_SIDE`.
-
-    Args:
-        side: the shorter side of an image, or the side of the square crops asked for.
-        what: the start of the message, naming the option or file (``"--image-size 7"``).
-
-    >>> check_image_side(7, "--image-size 7")  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    ValueError: --image-size 7: below the smallest image side the model takes, 16 pixels (...)
-    """
-    if side < MIN_IMAGE_SIDE:
-        raise ValueError(
-            f"{what}: below the smallest image side the model takes, {MIN_IMAGE_SIDE} pixels "
-            "(its CNN encoder's four stride-2 stages)"
-        )
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ import torch
 from PIL import Image
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
+from .._checks import check_image_side
 from ..baselines import get_method, method_info
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
 from ..evaluation.records import record_key, scored_record
@@ -38,7 +39,6 @@ from ..evaluation.run import (
 )
 from ..files import atomic_write_bytes, check_resume_manifest, read_jsonl, recorded_path
 from ..metrics import camera_metrics
-from ..model.config import check_image_side
 from .fit import FitSettings, align_similarity, fit_field, render_views, white_background
 from .methods import DEFAULT_METHODS, GROUND_TRUTH
 from .report import CSV_COLUMNS, render_name, write_report

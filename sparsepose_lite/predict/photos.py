@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
+from .._checks import check_image_side
 from ..data.encodings import rgb_uint8
-from ..model.config import check_image_side
 
 __all__ = [
     "IMAGE_SUFFIXES",

@@ -33,9 +33,10 @@ Steps (each resumes where an interrupted run stopped):
 The quick plan: every held-out category, 1 sequence each, C in {3, 5, 7, 9}; the camera-centre
 figure on 2 sequences at C = 3 and 9; the LSTM-steps curve on C = 3, 6, 9. The full plan: 13
 sequences per category (8 categories: 104 sequences per C, at least 100), C = 3..9, the
-six refiner runs of the ablations and the novel-view fits: hours on 2 CPU cores (measured: the quick plan
-took about 4 minutes with the CPU shared; COLMAP and OpenCV take about 5 s per 9-view sequence
-there; a novel-view fit about a minute).
+six refiner runs of the ablations and the novel-view fits: hours on 2 CPU cores (measured: the
+quick plan took about 4 minutes with the CPU shared; COLMAP and OpenCV take about 5 s per
+9-view sequence there; a novel-view fit about a minute; an ablation's 600 refiner steps about
+10 minutes on 1 thread).
 
 The package: :mod:`~.plan` (:class:`Plan`, :func:`make_plan`), :mod:`~.run` (the steps,
 :func:`reproduce`), :mod:`~.report` (``REPORT.md``) and :mod:`~.cli`.

@@ -9,9 +9,10 @@ from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
+from .._checks import check_image_side
 from ..files import check_resume_manifest
 from ..folders import writable_folder
-from ..model.config import SparsePoseConfig, check_image_side
+from ..model.config import SparsePoseConfig
 from .config import RUN_PRESETS, RunConfig, get_run_preset, parse_curriculum
 
 # ----------------------------------------------------------------------------- CLI
