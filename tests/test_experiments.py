@@ -280,3 +280,39 @@ def test_nvs_fit_settings_parses_settings_and_prints_each_sequence(capsys):
     assert len(lines) == 2 and lines[1].startswith("mean") and "PSNR" in lines[0]
     before = float(lines[0].split("error")[1].split("->")[0])
     assert 2.0 < before < 5.0  # two of three cameras turned by 5 degrees, after the alignment
+
+
+@pytest.mark.slow
+def test_search_then_ba_pulls_perturbed_cameras_toward_the_truth():
+    """The bundle adjustment of 18h, started from the true cameras of a short arc of the
+    committed sample turned by 4 degrees each, brings the relative rotations back within a
+    degree (COLMAP's matches of 512-pixel frames, points triangulated from the start)."""
+    from sparsepose_lite.baselines import get_method
+    from sparsepose_lite.evaluation.problems import EvaluationProblems
+    from sparsepose_lite.rotations import axis_angle_to_matrix
+
+    bundle_adjust_from = driver("search_then_ba", "bundle_adjust_from")
+    sample = Path(__file__).parent.parent / "data" / "synthetic" / "sample"
+    problems = EvaluationProblems(sample, ["robot"], 0, frame_window=15)
+    case = problems.cases(4, 1)[0]
+    truth = problems.sample(case)
+    full = problems.problem(case, get_method("colmap", num_threads=1))
+    R_gt, t_gt = truth["R"].double(), truth["t"].double()
+    gen = torch.Generator().manual_seed(0)
+    axes = torch.nn.functional.normalize(
+        torch.randn(4, 3, generator=gen, dtype=torch.float64), dim=1
+    )
+    R0 = axis_angle_to_matrix(axes * math.radians(4.0)) @ R_gt
+
+    def pair_errors(R):
+        rel, rel_gt = (
+            R[:, None] @ R.transpose(-1, -2)[None],
+            R_gt[:, None] @ R_gt.transpose(-1, -2)[None],
+        )
+        cos = ((rel_gt.transpose(-1, -2) @ rel).diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2
+        return torch.rad2deg(torch.arccos(cos.clamp(-1, 1)))[~torch.eye(4, dtype=torch.bool)]
+
+    R, t, info = bundle_adjust_from(full.images, full.K, R0, t_gt, full.seed)
+    assert info["points"] > 50 and min(info["observed"]) > 0, info
+    before, after = pair_errors(R0).max(), pair_errors(R).max()
+    assert before > 4.0 and after < 1.0, (before, after)
