@@ -261,12 +261,41 @@ print(f"RRA@15 after 0 steps {ys[0]:.1f} %, best {max(ys):.1f} %, after {xs[-1]}
 # RGB instead of features, (6) no robust kernel. The full model is best, and (1) alone scores
 # about as well as classical SfM.
 #
-# The committed evaluations hold no ablation runs yet (`reproduce --full` trains each as a
-# fresh refiner on the shipped model's frozen trunk and scores it on the whole protocol), so
-# their figure folders leave the panel out. The package
-# measured the paper's ablations where its refiner does learn: each a fresh refiner trained
-# alone for 600 steps on top of the shipped model's initial estimate, and scored on views
-# from **15 consecutive frames**, not the whole orbit (`docs/ablations_w15/`):
+# **Here, on the full protocol** (`docs/ablations_full/`): each variant is a fresh refiner
+# built with the ablation's switch on the shipped model's frozen encoder and initializer,
+# trained alone for 600 steps with the paper's loss, and scored on the full protocol's test
+# sequences; (1) is the shipped model's initial estimate (`init`). This is the ablation step
+# of `reproduce --full`, run on its own (`results/full` was made without it). A departure:
+# the paper trains each variant end to end, which costs hours per variant on a CPU.
+
+# %%
+abl = REPO / "docs/ablations_full"
+found_full, missing_full = fg.find_ablations(abl)
+assert not missing_full  # all seven evaluated
+fig = fg.plot_ablations(
+    found_full, missing_full, full["rows"], title="refiner ablations, full protocol"
+)
+plt.show()
+mean_full = {}
+for n, r in found_full.items():
+    curve = next(iter(fg.method_curves(r, "rra@15").values()))  # init for (1), else sparsepose
+    mean_full[fg.ABLATIONS[n][0]] = float(np.mean(curve[1]))
+start = mean_full["(1) only initial pose"]
+for label, v in sorted(mean_full.items(), key=lambda kv: -kv[1]):
+    print(f"{label:30s} mean RRA@15 {v:5.2f} % ({v - start:+.2f} against (1))")
+spread = max(abs(v - start) for v in mean_full.values())
+print(f"the farthest variant from the initial estimate: {spread:.2f} points")
+assert spread < 1.0  # no variant moves the whole-orbit cameras
+
+# %% [markdown]
+# Does not match, and cannot: on the whole orbit no variant is a point away from the initial
+# estimate it starts from (printed above), the full model included. From the initializer's
+# whole-orbit starts, most of them tens of degrees off, the refiner learns nothing in 600
+# steps, whatever its parts, so the table cannot rank them.
+#
+# Where the refiner does learn, the package measured the same ablations on views from **15
+# consecutive frames**, each a fresh refiner trained alone for 600 steps on top of the
+# shipped model's initial estimate (`docs/ablations_w15/`):
 
 # %%
 w15 = REPO / "docs/ablations_w15"
@@ -445,8 +474,9 @@ if "init" in nvs_psnr:  # the regression's starts: below BARF alone
 #   when it does not. *Partly.*
 # * **LSTM steps.** The paper: 10 steps about as good as 50, both better than 0. Here: flat,
 #   the refiner adds nothing. *Does not match.*
-# * **Ablations.** The paper: the full model best. Here, on 15-frame windows at a small
-#   budget: the full refiner among the weakest. *Does not match.*
+# * **Ablations.** The paper: the full model best. Here, on the full protocol, every variant
+#   where the initial estimate is, the full model too; on 15-frame windows at a small
+#   budget, the full refiner among the weakest. *Does not match.*
 # * **Timing.** The paper: five times faster than COLMAP. Here: faster by a larger factor.
 #   *Matches* that the learned method is faster; the factor is this small model's.
 # * **Novel views.** The paper: SparsePose's cameras give the best reconstructions, BARF
@@ -549,7 +579,8 @@ print(f"rot_trans = the report; {pairs} pairs in angles; LSTM step 0 = init, ste
 #   the true ones best; the learned cameras are too far off to come close.
 # * What does not: the paper's accuracy (65–80 %), and its ranking for the paper's own
 #   method. Here the classical methods, on easy synthetic textures, beat the CPU-trained
-#   regression; the refiner adds nothing; the ablations rank the other way at a small budget;
+#   regression; the refiner adds nothing; the ablations cannot rank its parts on the whole
+#   orbit and rank them the other way on short arcs at a small budget;
 #   and the regression loses the wide baselines the paper is about.
 # * Why: two CPU hours of training against three GPU days, departures chosen to learn at all
 #   at that budget, and a world that is likely easier for feature matching than CO3D.

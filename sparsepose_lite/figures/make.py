@@ -251,8 +251,8 @@ def _ablations_figure(run: _Run, folder: Path) -> None:
     if not found:
         run.skipped["ablations"] = (
             f"no ablation runs under {folder} (`reproduce --full` trains and evaluates them; "
-            "the paper's ablations measured as refiner fine-tunes on 15-frame windows are in "
-            "docs/ablations_w15/)"
+            "the paper's ablations measured as refiner fine-tunes are in docs/ablations_full/, "
+            "on the full protocol, and docs/ablations_w15/, on 15-frame windows)"
         )
         return
     run.save("ablations", plot_ablations(found, missing, run.floor_rows))
