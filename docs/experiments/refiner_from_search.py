@@ -14,12 +14,17 @@ shipped refiner.
   with view 0), what the shipped refiner reads;
 - ``FILE``: the frozen encoder of a ``sparsepose-lite pretrain-encoder`` file (one crop at a
   time), e.g. one trained with ``--dense-weight 1`` to match features across views (18c).
+- ``oracle``: features that match across views by construction (18i): each crop pixel's
+  surface point in the world (rendered depth, true camera) as random Fourier features whose
+  directions and phases are drawn anew for every photo set (so no feature says where the
+  world's axes are), average-pooled to the shipped encoder's 16 x 16 grid.
 
 The encoders are frozen, so their feature maps are computed once per sequence; training runs
 the refiner alone, every step supervised (``loss_on_all_steps``).
 
     python docs/experiments/refiner_from_search.py --features shipped --minutes 20
     python docs/experiments/refiner_from_search.py --features enc_dense.pt --minutes 20
+    python docs/experiments/refiner_from_search.py --features oracle --minutes 20
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ import torch.nn.functional as F
 
 from sparsepose_lite._checks import load_torch_file
 from sparsepose_lite.cameras import canonicalize
-from sparsepose_lite.data.crops import crop_resize
+from sparsepose_lite.data.crops import crop_nearest, crop_resize
 from sparsepose_lite.data.dataset import collate, to_model_batch
 from sparsepose_lite.data.heldout import heldout_dataset
 from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
@@ -45,8 +50,11 @@ from sparsepose_lite.model.encoders import build_encoder
 from sparsepose_lite.model.losses import SparsePoseLoss
 from sparsepose_lite.model.refiner import PoseRefiner, ball_center_and_radius, sample_ball
 from sparsepose_lite.model.searched_poses import searched_crops
+from sparsepose_lite.world import make_sequence
 
 DEV_SEED = 31_337
+#: The oracle features: frequencies, wavelengths (in orbit radii) and the pooled grid's cell.
+ORACLE_FREQS, ORACLE_WAVELENGTHS, ORACLE_CELL = 16, (0.6, 0.03), 4
 
 
 def crop_ball(K, R, t, mask, S: int = 64):
@@ -89,9 +97,38 @@ class HullRefiner(PoseRefiner):
         return hull_points(self.masks, self.K, R, t, mask, self.cfg.n_points, generator)
 
 
+def oracle_fmaps(sample, idx, boxes, gen: torch.Generator, S: int = 64) -> torch.Tensor:
+    """Oracle feature maps ``(C, 2 F, S / cell, S / cell)`` of the crops ``boxes`` of the frames
+    ``idx`` of ``sample``'s sequence (module docstring, ``oracle``)."""
+    cat, wseed = sample["category"], int(sample["sequence_name"].rsplit("_w", 1)[1])
+    H = sample["images"].shape[-1]
+    frames = sample["frame_indices"][idx]
+    with torch.no_grad():
+        r = make_sequence(cat, wseed, 100, H).render(frames.tolist())
+    K, R, t = r["K"].double(), r["R"].double(), r["t"].double()
+    radius = float((R.transpose(-1, -2) @ t[..., None]).norm(dim=1).mean())
+    ys, xs = torch.meshgrid(torch.arange(H), torch.arange(H), indexing="ij")
+    pix = torch.stack([xs, ys, torch.ones_like(xs)], -1).double().reshape(-1, 3)
+    lo, hi = (2 * math.pi / w for w in ORACLE_WAVELENGTHS)
+    mags = torch.logspace(math.log10(lo), math.log10(hi), ORACLE_FREQS, dtype=torch.float64)
+    dirs = F.normalize(torch.randn(ORACLE_FREQS, 3, generator=gen, dtype=torch.float64), dim=1)
+    phase = 2 * math.pi * torch.rand(ORACLE_FREQS, generator=gen, dtype=torch.float64)
+    out = []
+    for j in range(len(frames)):
+        d = r["depth"][j, 0].double().reshape(-1, 1)
+        x_w = ((torch.linalg.inv(K[j]) @ pix.T).T * d - t[j]) @ R[j] / radius  # R^T (x - t)
+        arg = x_w @ (mags[:, None] * dirs).T + phase
+        f = torch.cat([arg.sin(), arg.cos()], 1) * (d > 0)
+        f = crop_nearest(f.T.reshape(-1, H, H).float(), boxes[j], S)
+        out.append(F.avg_pool2d(f[None], ORACLE_CELL)[0])
+    return torch.stack(out)
+
+
 def feature_reader(model, features: str):
     """``(read, dim)``: ``read(crops (C, 3, S, S)) -> (C, D, h, w)`` of the frozen encoder the
     refiner samples (module docstring)."""
+    if features == "oracle":
+        return None, 2 * ORACLE_FREQS
     if features == "shipped":
         enc, paired = model.encoder.eval(), model.cfg.encoder_input == "paired"
         dim = model.encoder.feature_dim
@@ -121,6 +158,7 @@ def searched_sets(
     frame of the subset's first view), and the ``category``. Frames are rendered at ``render``
     pixels (the search downsamples them to its side; the crops are cut from them)."""
     rng = random.Random(seed)
+    gen = torch.Generator().manual_seed(seed)
     ds = heldout_dataset(max(views), per_cat, render, split=split, seed=seed, full_frames=True)
     items = []
     for i in range(len(ds)):
@@ -131,6 +169,10 @@ def searched_sets(
             idx = torch.tensor(sorted(rng.sample(range(max(views)), size)))
             frames, K = mb["images"][0, idx], mb["K"][0, idx]
             crops, _ = searched_crops(model, frames, K)
+            if read is None:
+                fmap = oracle_fmaps(sample, idx, crops["boxes"], gen)
+            else:
+                fmap = read(crops["images"])
             true_masks = torch.stack([
                 crop_resize(sample["masks"][j].float(), box, 64)
                 for j, box in zip(idx.tolist(), crops["boxes"], strict=True)
@@ -138,7 +180,7 @@ def searched_sets(
             R, t = canonicalize(mb["R"][0, idx].double(), mb["t"][0, idx].double(),
                                 degenerate="fallback")  # fmt: skip
             items.append({
-                "fmap": read(crops["images"]), "K": crops["K"], "masks": crops["masks"],
+                "fmap": fmap, "K": crops["K"], "masks": crops["masks"],
                 "true_masks": true_masks,
                 "R0": crops["R_canonical"], "t0": crops["t_canonical"],
                 "R": R.float(), "t": t.float(), "category": sample["category"],
@@ -239,7 +281,9 @@ def train(refiner, cfg, items, dev, minutes: float, lr: float, batch: int, seed:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", default=str(shipped_checkpoint()))
-    ap.add_argument("--features", default="shipped", help="'shipped' or a pretrain-encoder file")
+    ap.add_argument(
+        "--features", default="shipped", help="'shipped', 'oracle' or a pretrain-encoder file"
+    )
     ap.add_argument("--init", choices=("shipped", "new"), default="new")
     ap.add_argument("--points", choices=("ball", "hull"), default="ball")
     ap.add_argument("--train-per-cat", type=int, default=8)
