@@ -267,6 +267,46 @@ def test_a_refiner_drawing_hull_points_reads_the_batchs_masks(monkeypatch):
     assert out["R_steps"].shape == (3, B, C, 3, 3) and torch.isfinite(out["t_steps"]).all()
 
 
+def test_oracle_features_of_one_surface_point_agree_across_views(monkeypatch):
+    """18i's oracle feature maps: at two views' projections of the same surface point (from
+    the rendered depth and the true cameras of the crops) the features agree far more than at
+    random pairs of pixels."""
+    monkeypatch.syspath_prepend(str(EXPERIMENTS))
+    oracle_fmaps = driver("refiner_from_search", "oracle_fmaps")
+    from sparsepose_lite.cameras import crop_resize_intrinsics
+    from sparsepose_lite.data.crops import crop_nearest, square_box
+    from sparsepose_lite.world import make_sequence
+
+    seq = make_sequence("mug", 7, 100, 128)
+    frames = torch.tensor([0, 9])  # about 32 degrees apart on the orbit
+    r = seq.render(frames.tolist())
+    boxes = torch.stack([square_box(r["mask"][i, 0].float(), 0.1, 0.4) for i in range(2)])
+    sample = {"category": "mug", "sequence_name": "mug_w7", "images": r["rgb"],
+              "frame_indices": frames}  # fmt: skip
+    f = oracle_fmaps(sample, torch.arange(2), boxes, torch.Generator().manual_seed(0))
+    assert f.shape == (2, 32, 16, 16)
+    Kc = torch.stack([crop_resize_intrinsics(r["K"][i].double(), boxes[i].double(), (64, 64))
+                      for i in range(2)])  # fmt: skip
+    R, t = r["R"].double(), r["t"].double()
+    d = crop_nearest(r["depth"][0].float(), boxes[0], 64)[0].double().reshape(-1, 1)
+    ys, xs = torch.meshgrid(torch.arange(64), torch.arange(64), indexing="ij")
+    pix = torch.stack([xs, ys, torch.ones_like(xs)], -1).double().reshape(-1, 3)
+    x_w = ((torch.linalg.inv(Kc[0]) @ pix.T).T * d - t[0]) @ R[0]
+    x_b = x_w @ R[1].T + t[1]
+    uv = (x_b @ Kc[1].T)[:, :2] / x_b[:, 2:]
+    ok = (uv > 2).all(1) & (uv < 61).all(1) & (d[:, 0] > 0)
+
+    def read(fm, uv):
+        grid = ((2 * uv + 1) / 64 - 1).float().reshape(1, -1, 1, 2)
+        return torch.nn.functional.grid_sample(fm[None], grid, align_corners=False)[0, :, :, 0].T
+
+    fa, fb = read(f[0], pix[ok, :2]), read(f[1], uv[ok])
+    same = torch.nn.functional.cosine_similarity(fa, fb, dim=1).median()
+    perm = torch.randperm(len(fb), generator=torch.Generator().manual_seed(1))
+    other = torch.nn.functional.cosine_similarity(fa, fb[perm], dim=1).median()
+    assert ok.sum() > 500 and same > 0.7 and other < 0.4, (int(ok.sum()), same, other)
+
+
 @pytest.mark.slow
 def test_nvs_fit_settings_parses_settings_and_prints_each_sequence(capsys):
     settings = driver("nvs_fit_settings", "parse_settings")(
