@@ -121,27 +121,3 @@ def load_torch_file(path: str | os.PathLike, map_location: Any = "cpu", what: st
             f"{path}: not a {what}, or it holds objects other than tensors and plain Python "
             "values; PyTorch's safe loader refused it"
         ) from None
-
-
-#: The smallest image side the model takes: its CNN encoder's four stride-2 stages leave one
-#: feature cell of a 16-pixel side (the presets use 64 and 224).
-MIN_IMAGE_SIDE = 16
-
-
-def check_image_side(side: int, what: str) -> None:
-    """Raise ``ValueError`` if ``side`` (pixels) is below :data:`MIN_IMAGE_SIDE`.
-
-    Args:
-        side: the shorter side of an image, or the side of the square crops asked for.
-        what: the start of the message, naming the option or file (``"--image-size 7"``).
-
-    >>> check_image_side(7, "--image-size 7")  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    ValueError: --image-size 7: below the smallest image side the model takes, 16 pixels (...)
-    """
-    if side < MIN_IMAGE_SIDE:
-        raise ValueError(
-            f"{what}: below the smallest image side the model takes, {MIN_IMAGE_SIDE} pixels "
-            "(its CNN encoder's four stride-2 stages)"
-        )

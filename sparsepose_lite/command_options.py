@@ -1,6 +1,7 @@
 """Options and parsers that the long-running commands share (``evaluate``, ``figures``,
 ``nvs``, ``predict``, ``reproduce``): ``--views``, ``--methods``, ``--threads``, ``--quiet`` and
-``--force``.
+``--force``; and the check of an image side (:func:`check_image_side`) that the commands,
+the photo reader and the model's config share.
 
 Importing this module imports no torch, so that ``sparsepose-lite --help`` and argument
 errors answer at once.
@@ -80,3 +81,27 @@ def apply_run_options(args: argparse.Namespace, plotting: bool = False) -> None:
 
     if args.threads:
         torch.set_num_threads(args.threads)
+
+
+#: The smallest image side the model takes: its CNN encoder's four stride-2 stages leave one
+#: feature cell of a 16-pixel side (the presets use 64 and 224).
+MIN_IMAGE_SIDE = 16
+
+
+def check_image_side(side: int, what: str) -> None:
+    """Raise ``ValueError`` if ``side`` (pixels) is below :data:`MIN_IMAGE_SIDE`.
+
+    Args:
+        side: the shorter side of an image, or the side of the square crops asked for.
+        what: the start of the message, naming the option or file (``"--image-size 7"``).
+
+    >>> check_image_side(7, "--image-size 7")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: --image-size 7: below the smallest image side the model takes, 16 pixels (...)
+    """
+    if side < MIN_IMAGE_SIDE:
+        raise ValueError(
+            f"{what}: below the smallest image side the model takes, {MIN_IMAGE_SIDE} pixels "
+            "(its CNN encoder's four stride-2 stages)"
+        )

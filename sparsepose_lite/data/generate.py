@@ -42,7 +42,7 @@ import threading
 import time
 from pathlib import Path
 
-from .._checks import check_image_side
+from ..command_options import check_image_side
 from ..files import check_resume_manifest
 from ..folders import writable_folder
 from . import sequence_writer

@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from .._checks import check_image_side
+from ..command_options import check_image_side
 
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "sparsepose-quick.pt"
 """The checkpoint this package ships (trained by this code; see ``checkpoints/MODEL_CARD.md``)."""

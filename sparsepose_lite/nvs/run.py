@@ -25,8 +25,8 @@ import torch
 from PIL import Image
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
-from .._checks import check_image_side
 from ..baselines import get_method, method_info
+from ..command_options import check_image_side
 from ..evaluation.problems import EvaluationCase, EvaluationProblems
 from ..evaluation.records import record_key, scored_record
 from ..evaluation.run import (

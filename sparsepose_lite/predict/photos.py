@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from .._checks import check_image_side
+from ..command_options import check_image_side
 from ..data.encodings import rgb_uint8
 
 __all__ = [

@@ -9,7 +9,7 @@ from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
-from .._checks import check_image_side
+from ..command_options import check_image_side
 from ..files import check_resume_manifest
 from ..folders import writable_folder
 from ..model.config import SparsePoseConfig
