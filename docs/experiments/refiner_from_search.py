@@ -50,6 +50,7 @@ from sparsepose_lite.model.encoders import build_encoder
 from sparsepose_lite.model.losses import SparsePoseLoss
 from sparsepose_lite.model.refiner import PoseRefiner, ball_center_and_radius, sample_ball
 from sparsepose_lite.model.searched_poses import searched_crops
+from sparsepose_lite.rotations import axis_angle_to_matrix
 from sparsepose_lite.world import make_sequence
 
 DEV_SEED = 31_337
@@ -97,9 +98,10 @@ class HullRefiner(PoseRefiner):
         return hull_points(self.masks, self.K, R, t, mask, self.cfg.n_points, generator)
 
 
-def oracle_fmaps(sample, idx, boxes, gen: torch.Generator, S: int = 64) -> torch.Tensor:
-    """Oracle feature maps ``(C, 2 F, S / cell, S / cell)`` of the crops ``boxes`` of the frames
-    ``idx`` of ``sample``'s sequence (module docstring, ``oracle``)."""
+def oracle_points(sample, idx, boxes, S: int = 64) -> torch.Tensor:
+    """``(C, 4, S, S)``: each crop pixel's surface point in the world, in orbit radii, and
+    whether it has one, for the crops ``boxes`` of the frames ``idx`` of ``sample``'s
+    sequence (re-rendered with depth)."""
     cat, wseed = sample["category"], int(sample["sequence_name"].rsplit("_w", 1)[1])
     H = sample["images"].shape[-1]
     frames = sample["frame_indices"][idx]
@@ -109,19 +111,46 @@ def oracle_fmaps(sample, idx, boxes, gen: torch.Generator, S: int = 64) -> torch
     radius = float((R.transpose(-1, -2) @ t[..., None]).norm(dim=1).mean())
     ys, xs = torch.meshgrid(torch.arange(H), torch.arange(H), indexing="ij")
     pix = torch.stack([xs, ys, torch.ones_like(xs)], -1).double().reshape(-1, 3)
-    lo, hi = (2 * math.pi / w for w in ORACLE_WAVELENGTHS)
-    mags = torch.logspace(math.log10(lo), math.log10(hi), ORACLE_FREQS, dtype=torch.float64)
-    dirs = F.normalize(torch.randn(ORACLE_FREQS, 3, generator=gen, dtype=torch.float64), dim=1)
-    phase = 2 * math.pi * torch.rand(ORACLE_FREQS, generator=gen, dtype=torch.float64)
     out = []
     for j in range(len(frames)):
         d = r["depth"][j, 0].double().reshape(-1, 1)
         x_w = ((torch.linalg.inv(K[j]) @ pix.T).T * d - t[j]) @ R[j] / radius  # R^T (x - t)
-        arg = x_w @ (mags[:, None] * dirs).T + phase
-        f = torch.cat([arg.sin(), arg.cos()], 1) * (d > 0)
-        f = crop_nearest(f.T.reshape(-1, H, H).float(), boxes[j], S)
-        out.append(F.avg_pool2d(f[None], ORACLE_CELL)[0])
+        x = torch.cat([x_w, (d > 0).double()], 1).T.reshape(4, H, H).float()
+        out.append(crop_nearest(x, boxes[j], S))
     return torch.stack(out)
+
+
+def oracle_features(points: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+    """``(C, 2 F, S / cell, S / cell)`` random Fourier features of :func:`oracle_points`, their
+    directions and phases drawn from ``gen`` (module docstring, ``oracle``)."""
+    lo, hi = (2 * math.pi / w for w in ORACLE_WAVELENGTHS)
+    mags = torch.logspace(math.log10(lo), math.log10(hi), ORACLE_FREQS)
+    dirs = F.normalize(torch.randn(ORACLE_FREQS, 3, generator=gen), dim=1)
+    phase = 2 * math.pi * torch.rand(ORACLE_FREQS, generator=gen)
+    arg = torch.einsum("fk,ckhw->cfhw", mags[:, None] * dirs, points[:, :3].float())
+    arg = arg + phase[None, :, None, None]
+    f = torch.cat([arg.sin(), arg.cos()], 1) * points[:, 3:]
+    return F.avg_pool2d(f, ORACLE_CELL)
+
+
+def oracle_fmaps(sample, idx, boxes, gen: torch.Generator, S: int = 64) -> torch.Tensor:
+    """:func:`oracle_features` of :func:`oracle_points`."""
+    return oracle_features(oracle_points(sample, idx, boxes, S), gen)
+
+
+def perturbed_start(b: dict, deg: float, gen: torch.Generator) -> dict:
+    """``b`` with every view but the first turned about the crop ball's centre by a random
+    rotation of angle ``|N(0, deg)|`` (a start redrawn at every use)."""
+    R0, t0 = b["R0"], b["t0"]
+    B, C = R0.shape[:2]
+    c, _ = ball_center_and_radius(R0, t0, b["mask"])  # (B, 3)
+    axis = F.normalize(torch.randn(B, C, 3, generator=gen), dim=-1)
+    angle = torch.randn(B, C, 1, generator=gen).abs() * math.radians(deg)
+    angle[:, 0] = 0
+    Q = axis_angle_to_matrix(axis * angle)
+    R = R0 @ Q
+    t = t0 + torch.einsum("bcij,bj->bci", R0, c) - torch.einsum("bcij,bj->bci", R, c)
+    return {**b, "R0": R, "t0": t}
 
 
 def feature_reader(model, features: str):
@@ -169,10 +198,8 @@ def searched_sets(
             idx = torch.tensor(sorted(rng.sample(range(max(views)), size)))
             frames, K = mb["images"][0, idx], mb["K"][0, idx]
             crops, _ = searched_crops(model, frames, K)
-            if read is None:
-                fmap = oracle_fmaps(sample, idx, crops["boxes"], gen)
-            else:
-                fmap = read(crops["images"])
+            points = oracle_points(sample, idx, crops["boxes"]) if read is None else None
+            fmap = read(crops["images"]) if points is None else oracle_features(points, gen)
             true_masks = torch.stack([
                 crop_resize(sample["masks"][j].float(), box, 64)
                 for j, box in zip(idx.tolist(), crops["boxes"], strict=True)
@@ -180,7 +207,7 @@ def searched_sets(
             R, t = canonicalize(mb["R"][0, idx].double(), mb["t"][0, idx].double(),
                                 degenerate="fallback")  # fmt: skip
             items.append({
-                "fmap": fmap, "K": crops["K"], "masks": crops["masks"],
+                "fmap": fmap, "points": points, "K": crops["K"], "masks": crops["masks"],
                 "true_masks": true_masks,
                 "R0": crops["R_canonical"], "t0": crops["t_canonical"],
                 "R": R.float(), "t": t.float(), "category": sample["category"],
@@ -188,14 +215,18 @@ def searched_sets(
     return items
 
 
-def batches(items, batch: int, rng: random.Random):
-    """Random batches of items with the same number of views."""
+def batches(items, batch: int, rng: random.Random, redraw: torch.Generator | None = None):
+    """Random batches of items with the same number of views; with ``redraw``, each oracle
+    item's features drawn anew at every use."""
     by_c: dict[int, list] = {}
     for it in items:
         by_c.setdefault(len(it["R"]), []).append(it)
     while True:
         group = rng.choice([g for g in by_c.values() if g])
-        yield stack(rng.sample(group, min(batch, len(group))))
+        group = rng.sample(group, min(batch, len(group)))
+        if redraw is not None:
+            group = [{**g, "fmap": oracle_features(g["points"], redraw)} for g in group]
+        yield stack(group)
 
 
 def stack(group) -> dict[str, torch.Tensor]:
@@ -250,14 +281,19 @@ def report(name: str, items, refiner) -> str:
     return f"{name}: " + "; ".join(cells) + f"; mean gain {100 * sum(gains) / len(gains):+.1f}"
 
 
-def train(refiner, cfg, items, dev, minutes: float, lr: float, batch: int, seed: int):
+def train(
+    refiner, cfg, items, dev, minutes: float, lr: float, batch: int, seed: int,
+    redraw: bool = False, start_noise: float = 0.0,
+):  # fmt: skip
     loss_fn = SparsePoseLoss(dataclasses.replace(cfg, loss_on_all_steps=True))
     opt = torch.optim.AdamW(refiner.parameters(), lr=lr, weight_decay=1e-4)
     rng = random.Random(seed)
     gen = torch.Generator().manual_seed(seed)
     deadline, step, t0 = time.perf_counter() + 60 * minutes, 0, time.perf_counter()
     refiner.train()
-    for b in batches(items, batch, rng):
+    for b in batches(items, batch, rng, gen if redraw else None):
+        if start_noise:
+            b = perturbed_start(b, start_noise, gen)
         if time.perf_counter() > deadline:
             break
         frac = (time.perf_counter() - t0) / (60 * minutes)
@@ -294,6 +330,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--batch", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--render", type=int, default=128, help="side of the rendered full frames")
+    ap.add_argument("--redraw", action="store_true", help="oracle features drawn at every use")
+    ap.add_argument("--start-noise", type=float, default=0.0,
+                    help="training starts turned by |N(0, DEG)| per view at every use")  # fmt: skip
     ap.add_argument("--save", default=None, help="write the trained refiner's state dict here")
     args = ap.parse_args(argv)
     model = load_model(args.model).eval()
@@ -315,7 +354,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.init == "shipped":
         refiner.load_state_dict(model.refiner.state_dict())
     print(report("untrained", dev, refiner) if args.init == "new" else "", flush=True)
-    steps = train(refiner, model.cfg, pool, dev, args.minutes, args.lr, args.batch, args.seed)
+    steps = train(refiner, model.cfg, pool, dev, args.minutes, args.lr, args.batch, args.seed,
+                  args.redraw, args.start_noise)  # fmt: skip
     print(f"trained {steps} steps in {args.minutes} min", flush=True)
     name = f"trained from the search ({args.features}, {args.points}, init {args.init})"
     print(report(name, dev, refiner))
