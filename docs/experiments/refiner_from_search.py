@@ -130,7 +130,7 @@ def oracle_features(points: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
     arg = torch.einsum("fk,ckhw->cfhw", mags[:, None] * dirs, points[:, :3].float())
     arg = arg + phase[None, :, None, None]
     f = torch.cat([arg.sin(), arg.cos()], 1) * points[:, 3:]
-    return F.avg_pool2d(f, ORACLE_CELL)
+    return F.avg_pool2d(f, ORACLE_CELL) if ORACLE_CELL > 1 else f
 
 
 def oracle_fmaps(sample, idx, boxes, gen: torch.Generator, S: int = 64) -> torch.Tensor:
@@ -315,6 +315,7 @@ def train(
 
 
 def main(argv: list[str] | None = None) -> None:
+    global ORACLE_CELL
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", default=str(shipped_checkpoint()))
     ap.add_argument(
@@ -331,10 +332,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--render", type=int, default=128, help="side of the rendered full frames")
     ap.add_argument("--redraw", action="store_true", help="oracle features drawn at every use")
+    ap.add_argument("--oracle-cell", type=int, default=ORACLE_CELL,
+                    help="pixels per oracle feature cell (4: the encoder grid)")  # fmt: skip
     ap.add_argument("--start-noise", type=float, default=0.0,
                     help="training starts turned by |N(0, DEG)| per view at every use")  # fmt: skip
     ap.add_argument("--save", default=None, help="write the trained refiner's state dict here")
     args = ap.parse_args(argv)
+    ORACLE_CELL = args.oracle_cell
     model = load_model(args.model).eval()
     read, dim = feature_reader(model, args.features)
     t0 = time.perf_counter()
