@@ -272,7 +272,8 @@ def test_oracle_features_of_one_surface_point_agree_across_views(monkeypatch):
     the rendered depth and the true cameras of the crops) the features agree far more than at
     random pairs of pixels."""
     monkeypatch.syspath_prepend(str(EXPERIMENTS))
-    oracle_fmaps = driver("refiner_from_search", "oracle_fmaps")
+    oracle_points = driver("refiner_from_search", "oracle_points")
+    oracle_features = driver("refiner_from_search", "oracle_features")
     from sparsepose_lite.cameras import crop_resize_intrinsics
     from sparsepose_lite.data.crops import crop_nearest, square_box
     from sparsepose_lite.world import make_sequence
@@ -283,7 +284,8 @@ def test_oracle_features_of_one_surface_point_agree_across_views(monkeypatch):
     boxes = torch.stack([square_box(r["mask"][i, 0].float(), 0.1, 0.4) for i in range(2)])
     sample = {"category": "mug", "sequence_name": "mug_w7", "images": r["rgb"],
               "frame_indices": frames}  # fmt: skip
-    f = oracle_fmaps(sample, torch.arange(2), boxes, torch.Generator().manual_seed(0))
+    points = oracle_points(sample, torch.arange(2), boxes)
+    f = oracle_features(points, torch.Generator().manual_seed(0))
     assert f.shape == (2, 32, 16, 16)
     Kc = torch.stack([crop_resize_intrinsics(r["K"][i].double(), boxes[i].double(), (64, 64))
                       for i in range(2)])  # fmt: skip

@@ -133,11 +133,6 @@ def oracle_features(points: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
     return F.avg_pool2d(f, ORACLE_CELL) if ORACLE_CELL > 1 else f
 
 
-def oracle_fmaps(sample, idx, boxes, gen: torch.Generator, S: int = 64) -> torch.Tensor:
-    """:func:`oracle_features` of :func:`oracle_points`."""
-    return oracle_features(oracle_points(sample, idx, boxes, S), gen)
-
-
 def perturbed_start(b: dict, deg: float, gen: torch.Generator) -> dict:
     """``b`` with every view but the first turned about the crop ball's centre by a random
     rotation of angle ``|N(0, deg)|`` (a start redrawn at every use)."""
