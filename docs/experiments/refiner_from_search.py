@@ -327,6 +327,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--render", type=int, default=128, help="side of the rendered full frames")
     ap.add_argument("--redraw", action="store_true", help="oracle features drawn at every use")
+    ap.add_argument("--refine-steps", type=int, default=None, help="default: the model's")
     ap.add_argument("--oracle-cell", type=int, default=ORACLE_CELL,
                     help="pixels per oracle feature cell (4: the encoder grid)")  # fmt: skip
     ap.add_argument("--start-noise", type=float, default=0.0,
@@ -349,11 +350,12 @@ def main(argv: list[str] | None = None) -> None:
     if args.features == "shipped":
         print(report("shipped refiner", dev, model.refiner), flush=True)
     torch.manual_seed(args.seed)
-    refiner = (HullRefiner if args.points == "hull" else PoseRefiner)(model.cfg, dim)
+    cfg = model.cfg.replace(refine_steps=args.refine_steps or model.cfg.refine_steps)
+    refiner = (HullRefiner if args.points == "hull" else PoseRefiner)(cfg, dim)
     if args.init == "shipped":
         refiner.load_state_dict(model.refiner.state_dict())
     print(report("untrained", dev, refiner) if args.init == "new" else "", flush=True)
-    steps = train(refiner, model.cfg, pool, dev, args.minutes, args.lr, args.batch, args.seed,
+    steps = train(refiner, cfg, pool, dev, args.minutes, args.lr, args.batch, args.seed,
                   args.redraw, args.start_noise)  # fmt: skip
     print(f"trained {steps} steps in {args.minutes} min", flush=True)
     name = f"trained from the search ({args.features}, {args.points}, init {args.init})"
