@@ -25,7 +25,13 @@ import pycolmap
 import torch
 
 from sparsepose_lite.baselines import get_method
-from sparsepose_lite.baselines.colmap import _extract, _match, _read_poses, _write_png
+from sparsepose_lite.baselines.colmap import (
+    _extract,
+    _match,
+    _read_poses,
+    _write_png,
+    pinhole_params,
+)
 from sparsepose_lite.cameras import colmap_from_opencv
 from sparsepose_lite.evaluation.problems import EvaluationProblems
 from sparsepose_lite.metrics import aggregate_metrics, camera_metrics
@@ -40,13 +46,10 @@ ROUNDS = ((10.0, 48.0), (5.0, 16.0), (2.0, 4.0))
 def _prepared(root: Path, images, K, seed: int):
     """The images written, features extracted and pairs matched in ``root``: ``(db, img_dir,
     names, verified pairs)``."""
-    C = images.shape[0]
-    _, _, params = colmap_from_opencv(
-        K, torch.eye(3, dtype=torch.float64).expand(C, 3, 3), torch.zeros(C, 3, dtype=torch.float64)
-    )
+    params = pinhole_params(K)
     img_dir, db = root / "images", root / "database.db"
     img_dir.mkdir(parents=True, exist_ok=True)
-    names = [f"view_{i:03d}.png" for i in range(C)]
+    names = [f"view_{i:03d}.png" for i in range(images.shape[0])]
     for name, img in zip(names, images, strict=True):
         _write_png(img_dir / name, img)
     _extract(db, img_dir, names, params, 1, 8192)

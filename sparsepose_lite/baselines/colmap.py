@@ -175,13 +175,18 @@ def _read_poses(model, names, K, R_out, t_out, reg) -> float:
     return moved
 
 
+def pinhole_params(K: torch.Tensor) -> torch.Tensor:
+    """COLMAP ``PINHOLE`` params ``(C, 4)`` (fx, fy, cx, cy) of OpenCV ``K (C, 3, 3)``."""
+    C = K.shape[0]
+    eye, zero = torch.eye(3, dtype=K.dtype).expand(C, 3, 3), torch.zeros(C, 3, dtype=K.dtype)
+    return colmap_from_opencv(K, eye, zero)[2]
+
+
 def _run_in(root: Path, images, K, seed, num_threads, max_features, min_model_size):
     """:func:`run_colmap` inside the folder ``root``."""
     C = images.shape[0]
     K = torch.as_tensor(K, dtype=torch.float64).reshape(C, 3, 3)
-    _, _, params = colmap_from_opencv(
-        K, torch.eye(3, dtype=torch.float64).expand(C, 3, 3), torch.zeros(C, 3, dtype=torch.float64)
-    )
+    params = pinhole_params(K)
     R_out = torch.eye(3, dtype=torch.float64).repeat(C, 1, 1)
     t_out = torch.zeros(C, 3, dtype=torch.float64)
     reg = torch.zeros(C, dtype=torch.bool)
